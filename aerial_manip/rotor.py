@@ -12,7 +12,6 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common.cpp_param import List
 from pydrake.common.value import Value
-from pydrake.math import RollPitchYaw_
 from pydrake.multibody.math import SpatialForce_
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
 from pydrake.multibody.tree import BodyIndex
@@ -69,6 +68,18 @@ def rotor_layout(am, rotor: RotorConfig) -> RotorLayout:
     return RotorLayout(int(am.fuselage.index()), lift, tail)
 
 
+def rotation_WH(rpy):
+    """R_WH = Rz(yaw) Ry(pitch) Rx(roll) (Drake's roll-pitch-yaw) for any scalar type;
+    written out because the template lookup and binding of RollPitchYaw_[T] cost more
+    than the arithmetic in a loop evaluated every integrator stage."""
+    sr, cr = np.sin(rpy[0]), np.cos(rpy[0])
+    sp, cp = np.sin(rpy[1]), np.cos(rpy[1])
+    sy, cy = np.sin(rpy[2]), np.cos(rpy[2])
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
 def cross3(a, b):
     """a × b for 3-vectors of any scalar type (float, AutoDiffXd, Expression)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
@@ -113,6 +124,7 @@ def RotorDynamics_(T):
             # give thrust/(N n_z) so that their resultant along z_H is the command.
             n_z = [n_H[2] for _, n_H, _ in layout.lift_rotors]
             self._thrust_per_lift = 1.0 / float(np.sum(n_z))
+            self._wrench_per_state = self._linear_wrench_map()
             two_pi = 2.0 * np.pi
             self._rates = np.array([rotor.lift_bandwidth_hz, rotor.torque_bandwidth_hz,
                                     rotor.torque_bandwidth_hz, rotor.yaw_bandwidth_hz]) * two_pi
@@ -132,6 +144,28 @@ def RotorDynamics_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._layout, other._rotor, converter=converter)
 
+        def _linear_wrench_map(self) -> np.ndarray:
+            """(6, 4): [τ; f] in H per unit of each generated state [lift, τx, τy, τz].
+
+            Lift along each shaft at its hub (with its moment about Ho), the hub
+            torques, and the yaw torque: by the tail rotor's thrust at the tail hub
+            (with its side force and that force's roll/pitch moments) or directly.
+            """
+            W = np.zeros((6, 4))
+            for p_H, n_H, _ in self._layout.lift_rotors:
+                f = self._thrust_per_lift * np.asarray(n_H)
+                W[3:, 0] += f
+                W[:3, 0] += np.cross(p_H, f)
+            W[0, 1] = W[1, 2] = 1.0
+            if self._layout.tail is None:
+                W[2, 3] = 1.0
+            else:
+                p_tail, a_tail = (np.asarray(v) for v in self._layout.tail)
+                f_tail = np.asarray(a_tail) / np.cross(p_tail, a_tail)[2]
+                W[3:, 3] = f_tail
+                W[:3, 3] = np.cross(p_tail, f_tail)
+            return W
+
         def DoCalcTimeDerivatives(self, context, derivatives):
             x = context.get_continuous_state_vector().CopyToVector()
             command = np.concatenate([self._lift_port.Eval(context), self._hub_port.Eval(context),
@@ -140,34 +174,22 @@ def RotorDynamics_(T):
 
         def wrench_H_and_rotation(self, context):
             """([τ; f] about Ho in H, R_WH) from the generated state and the fuselage motion."""
-            lift, tau_x, tau_y, tau_z = context.get_continuous_state_vector().CopyToVector()
+            x = context.get_continuous_state_vector().CopyToVector()
             s = self._fuselage_port.Eval(context)
-            R_WH = RollPitchYaw_[T](s[0:3]).ToRotationMatrix().matrix()
+            R_WH = rotation_WH(s[0:3])
             w_H = R_WH.T @ s[6:9]
-            torque = np.array([tau_x, tau_y, 0.0 * tau_z])
-            force = lift * np.zeros(3)
-            for p_H, n_H, _ in self._layout.lift_rotors:
-                f = (self._thrust_per_lift * lift) * np.asarray(n_H)
-                force = force + f
-                torque = torque + cross3(p_H, f)
-            if self._layout.tail is None:
-                torque[2] = torque[2] + tau_z
-            else:
-                p_tail, a_tail = self._layout.tail
-                arm_z = cross3(p_tail, a_tail)[2]
-                f_tail = (tau_z / arm_z) * np.asarray(a_tail)
-                force = force + f_tail
-                torque = torque + cross3(p_tail, f_tail)
-            torque = torque - cross3(w_H, self._h_H)
+            wrench = self._wrench_per_state @ x
+            wrench[:3] -= cross3(w_H, self._h_H)
             rotor = self._rotor
             if rotor.drag_torque:
+                thrust = self._thrust_per_lift * x[0]
                 for _, n_H, sign in self._layout.lift_rotors:
-                    torque = torque - sign * self.drag_torque(self._thrust_per_lift * lift) * np.asarray(n_H)
+                    wrench[:3] -= sign * self.drag_torque(thrust) * np.asarray(n_H)
             if rotor.rotational_damping_N_m_s > 0:
-                torque = torque - rotor.rotational_damping_N_m_s * w_H
+                wrench[:3] -= rotor.rotational_damping_N_m_s * w_H
             if rotor.translational_damping_N_s_m > 0:
-                force = force - rotor.translational_damping_N_s_m * (R_WH.T @ s[9:12])
-            return np.concatenate([torque, force]), R_WH
+                wrench[3:] -= rotor.translational_damping_N_s_m * (R_WH.T @ s[9:12])
+            return wrench, R_WH
 
         def drag_torque(self, thrust):
             """Momentum-theory drag torque of a rotor giving ``thrust`` N: P/(FM Ω), N m."""

@@ -8,20 +8,21 @@ state [rpy, p_WH, w_WH_W, v_WH_W] (12).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
-from pydrake.math import RollPitchYaw_
-from pydrake.systems.framework import LeafSystem_
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..config import HelicopterControlConfig, Scenario
-from ..rotor import FUSELAGE_STATE_SIZE, cross3
+from ..rotor import FUSELAGE_STATE_SIZE, cross3, rotation_WH
 from .nominal import NUMERIC_SCALARS, NominalModel
 
 
 def body_rates(fuselage_state, T):
     """(R_WH, u = w_WH expressed in H) from the fuselage state."""
-    R_WH = RollPitchYaw_[T](fuselage_state[0:3]).ToRotationMatrix().matrix()
+    R_WH = rotation_WH(fuselage_state[0:3])
     return R_WH, R_WH.T @ fuselage_state[6:9]
 
 
@@ -69,17 +70,22 @@ class HelicopterModel:
             R_Hm=tuple(X_Hm.rotation().matrix().ravel()), p_Hm_H=tuple(X_Hm.translation()),
             gravity_m_s2=gravity_m_s2)
 
-    @property
+    # Cached: the controllers read them at every evaluation (a frozen dataclass
+    # still lets cached_property fill the instance dict).
+    @cached_property
     def I(self) -> np.ndarray:
         return np.reshape(self.inertia_H, (3, 3))
+
+    @cached_property
+    def h_rotor(self) -> np.ndarray:
+        return np.asarray(self.h_rotor_H, float)
 
 
 def inverse_rotational_dynamics(model: HelicopterModel, u, u_dot_desired):
     """Block D: hub torque (H) that gives the helicopter alone the angular acceleration
     ``u_dot_desired``: τ = I u̇_d + u × (I u) + u × h (the gyroscopic term)."""
     I = model.I
-    h = np.asarray(model.h_rotor_H)
-    return I @ u_dot_desired + cross3(u, I @ u) + cross3(u, h)
+    return I @ u_dot_desired + cross3(u, I @ u + model.h_rotor)
 
 
 @TemplateSystem.define("PositionController_")
@@ -109,27 +115,38 @@ def PositionController_(T):
             self._state_port = self.DeclareVectorInputPort("fuselage_state", FUSELAGE_STATE_SIZE)
             self._target_port = self.DeclareVectorInputPort("position_target", 3)
             inputs = {self._state_port.ticket(), self._target_port.ticket()}
-            self.DeclareVectorOutputPort("lift_command", 1, self._calc_lift, prerequisites_of_calc=inputs)
+            # The three outputs share one computation per context.
+            self._lift_cache = self.DeclareCacheEntry(
+                description="acceleration and lift vector",
+                value_producer=ValueProducer(allocate=lambda: AbstractValue.Make(None),
+                                             calc=self._calc_lift_cache),
+                prerequisites_of_calc=inputs)
+            cached = {self._lift_cache.ticket()}
+            self.DeclareVectorOutputPort("lift_command", 1, self._calc_lift, prerequisites_of_calc=cached)
             self.DeclareVectorOutputPort("attitude_target", 2, self._calc_attitude,
-                                         prerequisites_of_calc=inputs)
+                                         prerequisites_of_calc=cached)
             self.DeclareVectorOutputPort("acceleration_target", 3, self._calc_acceleration,
-                                         prerequisites_of_calc=inputs)
+                                         prerequisites_of_calc=cached)
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._model, other._gains, converter=converter)
 
-        def acceleration(self, context):
+        def _calc_lift_cache(self, context, value):
             s = self._state_port.Eval(context)
             error = self._target_port.Eval(context) - s[3:6]
-            return self._gains.k_p_1_s2 * error - self._gains.k_v_1_s * s[9:12]
+            a = self._gains.k_p_1_s2 * error - self._gains.k_v_1_s * s[9:12]
+            m = self._model.total_mass_kg
+            f_x, f_y, f_z = m * a[0], m * a[1], m * (a[2] + self._model.gravity_m_s2)
+            c, sn = np.cos(s[2]), np.sin(s[2])
+            value.set_value((a, (c * f_x + sn * f_y, -sn * f_x + c * f_y, f_z)))
+
+        def acceleration(self, context):
+            """Desired acceleration a (in W), m/s²."""
+            return self._lift_cache.Eval(context)[0]
 
         def lift_vector_heading(self, context):
-            s = self._state_port.Eval(context)
-            a = self.acceleration(context)
-            f_W = self._model.total_mass_kg * (a + np.array([0.0, 0.0, self._model.gravity_m_s2]))
-            yaw = s[2]
-            c, sn = np.cos(yaw), np.sin(yaw)
-            return np.array([c * f_W[0] + sn * f_W[1], -sn * f_W[0] + c * f_W[1], f_W[2]])
+            """Lift vector f = m (a + g ẑ) in the heading frame (yawed W), N."""
+            return self._lift_cache.Eval(context)[1]
 
         def _calc_lift(self, context, output):
             f = self.lift_vector_heading(context)
@@ -234,7 +251,7 @@ def AttitudeController_(T):
                 self._nominal.set_state(s, self._arm_port.Eval(context))
                 generalized = self._nominal.fuselage_inverse_dynamics(
                     R_WH @ u_dot_d, self._accel_port.Eval(context))
-                torque = R_WH.T @ generalized[:3] + cross3(u, np.asarray(self._model.h_rotor_H))
+                torque = R_WH.T @ generalized[:3] + cross3(u, self._model.h_rotor)
             if self._compensation_port is not None:
                 torque = torque - self._compensation_port.Eval(context)
             output.SetFromVector(torque[:2])

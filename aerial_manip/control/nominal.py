@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+from collections import OrderedDict
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
@@ -13,6 +14,31 @@ from ..plant import make_nominal_plant
 
 # Scalar types of systems that own a NominalModel.
 NUMERIC_SCALARS = (float, AutoDiffXd)
+
+# Parsed nominal plants, by scenario (its repr lists every field): parsing costs
+# ~80 ms, and every scalar conversion of a diagram (Linearize, the trim's AutoDiff
+# copy) re-constructs the controllers, which re-parsed the model each time. A
+# finalised plant is never changed; each owner has its own context. Bounded, so a
+# sweep over many scenarios does not keep every plant alive.
+_PLANTS: OrderedDict = OrderedDict()
+_PLANTS_KEPT = 8
+
+
+def _nominal_plant(scenario: Scenario, T):
+    """(float handles, MultibodyPlant_[T]) of the nominal model of ``scenario``."""
+    key = repr(scenario)
+    if key not in _PLANTS:
+        _PLANTS[key] = {float: make_nominal_plant(scenario)}
+        if len(_PLANTS) > _PLANTS_KEPT:
+            _PLANTS.popitem(last=False)
+    _PLANTS.move_to_end(key)
+    entry = _PLANTS[key]
+    am = entry[float]
+    if T is float:
+        return am, am.plant
+    if T not in entry:
+        entry[T] = am.plant.ToAutoDiffXd() if T is AutoDiffXd else am.plant.ToSymbolic()
+    return am, entry[T]
 
 
 class NominalModel:
@@ -27,12 +53,7 @@ class NominalModel:
         # whatever holds the true fuselage (a fixed-base test feeds the weld pose).
         floating = copy.deepcopy(scenario)
         floating.airframe.fixed_to_world = False
-        am = make_nominal_plant(floating)
-        plant = am.plant
-        if T is AutoDiffXd:
-            plant = plant.ToAutoDiffXd()
-        elif T is not float:
-            plant = plant.ToSymbolic()
+        am, plant = _nominal_plant(floating, T)
         self.handles = am
         self._T = T
         self.plant = plant
