@@ -98,8 +98,9 @@ def PoleJam_(T):
             output.SetFromVector([self.force(context)])
 
         def _calc_generalized(self, context, output):
-            value = [0.0 * self.force(context)] * self._nv
-            value[self._index] = self.force(context)
+            force = self.force(context)
+            value = [0.0 * force] * self._nv
+            value[self._index] = force
             output.SetFromVector(value)
 
     return Impl
@@ -130,6 +131,8 @@ def GraspCoupling_(T):
             LeafSystem_[T].__init__(self, converter)
             self._args = (config, int(gripper_body), tuple(p_GripperTcp), int(pole_body), tuple(p_PoleGrasp))
             self._config = config
+            # Template lookups cost ~5 µs each; these run at every integrator stage.
+            self._AppliedForce, self._SpatialForce = ExternallyAppliedSpatialForce_[T], SpatialForce_[T]
             self._gripper, self._pole = int(gripper_body), int(pole_body)
             self._p_G, self._p_P = np.asarray(p_GripperTcp, float), np.asarray(p_PoleGrasp, float)
             self._poses = self.DeclareAbstractInputPort("body_poses", Value[List[RigidTransform_[T]]]([]))
@@ -161,6 +164,8 @@ def GraspCoupling_(T):
             p_tcp, v_tcp = self._point(context, self._gripper, self._p_G)
             p_grasp, v_grasp = self._point(context, self._pole, self._p_P)
             closing = self._grasp.Eval(context)[0]
+            if T is float and closing == 0.0:
+                return np.zeros(3)  # open gripper: skips two pose lookups per stage
             return closing * (c.grasp_stiffness_N_m * (p_grasp - p_tcp) + c.grasp_damping_N_s_m * (v_grasp - v_tcp))
 
         def _calc_grasp_force(self, context, output):
@@ -169,14 +174,14 @@ def GraspCoupling_(T):
         def _calc_forces(self, context, output):
             force = self.grasp_force_W(context)
             zero = 0.0 * force
-            on_gripper = ExternallyAppliedSpatialForce_[T]()
+            on_gripper = self._AppliedForce()
             on_gripper.body_index = BodyIndex(self._gripper)
             on_gripper.p_BoBq_B = self._p_G
-            on_gripper.F_Bq_W = SpatialForce_[T](tau=zero, f=force)
-            on_pole = ExternallyAppliedSpatialForce_[T]()
+            on_gripper.F_Bq_W = self._SpatialForce(tau=zero, f=force)
+            on_pole = self._AppliedForce()
             on_pole.body_index = BodyIndex(self._pole)
             on_pole.p_BoBq_B = self._p_P
-            on_pole.F_Bq_W = SpatialForce_[T](tau=zero, f=-force)
+            on_pole.F_Bq_W = self._SpatialForce(tau=zero, f=-force)
             output.set_value([on_gripper, on_pole])
 
     return Impl

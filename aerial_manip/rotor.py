@@ -125,6 +125,9 @@ def RotorDynamics_(T):
             n_z = [n_H[2] for _, n_H, _ in layout.lift_rotors]
             self._thrust_per_lift = 1.0 / float(np.sum(n_z))
             self._wrench_per_state = self._linear_wrench_map()
+            # Template lookups cost ~5 µs each; the force is built at every stage.
+            self._AppliedForce, self._SpatialForce = ExternallyAppliedSpatialForce_[T], SpatialForce_[T]
+            self._body_index = BodyIndex(layout.fuselage_body_index)
             two_pi = 2.0 * np.pi
             self._rates = np.array([rotor.lift_bandwidth_hz, rotor.torque_bandwidth_hz,
                                     rotor.torque_bandwidth_hz, rotor.yaw_bandwidth_hz]) * two_pi
@@ -204,10 +207,10 @@ def RotorDynamics_(T):
 
         def _calc_spatial_force(self, context, output):
             wrench, R_WH = self.wrench_H_and_rotation(context)
-            force = ExternallyAppliedSpatialForce_[T]()
-            force.body_index = BodyIndex(self._layout.fuselage_body_index)
+            force = self._AppliedForce()
+            force.body_index = self._body_index
             force.p_BoBq_B = np.zeros(3)
-            force.F_Bq_W = SpatialForce_[T](tau=R_WH @ wrench[:3], f=R_WH @ wrench[3:])
+            force.F_Bq_W = self._SpatialForce(tau=R_WH @ wrench[:3], f=R_WH @ wrench[3:])
             output.set_value([force])
 
     return Impl

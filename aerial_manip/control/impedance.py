@@ -47,13 +47,13 @@ import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.math import RollPitchYaw_, inv
+from pydrake.math import RollPitchYaw, inv
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..config import ConfigError, ImpedanceConfig, ProtectionWallConfig, Scenario  # noqa: F401 (re-export)
-from ..rotor import FUSELAGE_STATE_SIZE, cross3
+from ..rotor import FUSELAGE_STATE_SIZE, cross3, rotation_WH
 from .nominal import NUMERIC_SCALARS, NominalModel
 
 # ee_target layout: [p_WEd (3, m), rpy_WEd (3, rad), v_WEd_W (3, m/s), w_WEd_W (3, rad/s)].
@@ -84,7 +84,7 @@ def _damped_pinv(J, damping: float):
     A = J @ J.T + (damping * damping) * np.eye(rows)
     if J.dtype == object:
         return J.T @ inv(A)
-    return J.T @ np.linalg.inv(A)
+    return np.linalg.solve(A, J).T  # A is symmetric: (A⁻¹ J)ᵀ = Jᵀ A⁻¹
 
 
 # float and AutoDiffXd only: a symbolic MultibodyPlant inside would make Drake's
@@ -273,7 +273,7 @@ def CartesianImpedanceController_(T):
                 pc, JacobianWrtVariable.kV, self._E, zero3, self._W, self._W)  # rows [w; v]
             V_WE = J_full @ plant.GetVelocities(pc)
             J_q = np.vstack([J_full[3:6][:, self._arm_v], J_full[0:3][:, self._arm_v]])
-            R_WEd = RollPitchYaw_[T](target[3:6]).ToRotationMatrix().matrix()
+            R_WEd = rotation_WH(target[3:6])  # any roll-pitch-yaw to R, written out
             error_W = np.concatenate([target[0:3] - p_WE, _orientation_error(R_WEd, R_WE)])
             rate_error_W = np.concatenate([target[6:9] - V_WE[3:6], target[9:12] - V_WE[0:3]])
             F_m = (self._K * np.concatenate([R_Wm.T @ error_W[:3], R_Wm.T @ error_W[3:]])
@@ -320,8 +320,11 @@ def CartesianImpedanceController_(T):
 
             gravity = self._nominal.arm_gravity_compensation()
             unclipped = tau_cart + tau_wall + tau_nsp + gravity
-            total = np.array([min(max(t, T(-lim)), T(lim))
-                              for t, lim in zip(unclipped, self._torque_limit)])
+            if T is float:
+                total = np.clip(unclipped, -self._torque_limit, self._torque_limit)
+            else:
+                total = np.array([min(max(t, T(-lim)), T(lim))
+                                  for t, lim in zip(unclipped, self._torque_limit)])
             terms = dict(cartesian=tau_cart, wall=tau_wall, null_space=tau_nsp, cog=tau_cog,
                          gravity=gravity, unclipped=unclipped, total=total, J=J_q, J_pinv=J_pinv,
                          cog_force=f_cog, wrench_W=F_W)
@@ -340,6 +343,8 @@ def CartesianImpedanceController_(T):
         def _joint_limit_torque(self, q):
             """Null-space joint-limit avoidance: −k (q − (limit ∓ margin)) inside the margin."""
             k = self._config.joint_limit_stiffness_N_m_rad
+            if T is float:
+                return -k * (np.maximum(q - self._q_high, 0.0) + np.minimum(q - self._q_low, 0.0))
             result = []
             for qi, low, high in zip(q, self._q_low, self._q_high):
                 if qi > high:
@@ -358,7 +363,6 @@ def CartesianImpedanceController_(T):
             self._nominal.set_state(np.asarray(fuselage_state, float), np.asarray(arm_state, float))
             plant, pc = self._nominal.plant, self._nominal.context
             X_WE = plant.CalcRelativeTransform(pc, self._W, self._E)
-            from pydrake.math import RollPitchYaw
             return ee_target_vector(X_WE.translation(), RollPitchYaw(X_WE.rotation()).vector())
 
     return Impl
