@@ -68,6 +68,16 @@ def run_bench(*, quick: bool = False, repeat: int = 3, out=None) -> dict:
         wall.append(run.wall_time_s)
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
+    # Cross-validation: the planar Section II model against plain SciPy; the plant and a
+    # closed-loop hover against MuJoCo (optional extra ``bench``).
+    from .crossval.planar_scipy import planar_crossval
+    scipy_planar = planar_crossval(quick=quick, repeat=max(1, repeat))
+    try:
+        from .crossval.mujoco_compare import mujoco_crossval
+        mujoco = mujoco_crossval(quick=quick)
+    except ImportError as error:
+        mujoco = dict(skipped=f"mujoco not installed ({error}); pip install 'aerial-manip[bench]'")
+
     def maybe(name):
         try:
             return version(name)
@@ -84,7 +94,7 @@ def run_bench(*, quick: bool = False, repeat: int = 3, out=None) -> dict:
         peak_rss_mb=float(rss_mb),
         versions=dict(drake=maybe("drake"), numpy=np.__version__, mujoco=maybe("mujoco"),
                       python=platform.python_version()),
-        cpu_count=os.cpu_count())
+        cpu_count=os.cpu_count(), scipy_planar=scipy_planar, mujoco=mujoco)
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
@@ -102,5 +112,25 @@ def format_bench(result: dict) -> str:
     for name, stats, target in rows:
         lines.append(f"{name:44s} {stats['min']:10.3f} {stats['median']:10.3f}  {target}")
     lines.append(f"{'peak_rss_mb':44s} {result['peak_rss_mb']:10.1f}")
+    planar = result["scipy_planar"]
+    lines.append(f"SciPy planar model ({planar['horizon_s']:.0f} s): max deviation "
+                 f"{planar['max_dev_overall']:.1e} (target ≤ 1e-8); Drake / SciPy RK45 wall time "
+                 + ", ".join(f"{ratio:.2f} at {tol}" for tol, ratio in planar["drake_over_scipy"].items())
+                 + " (target ≤ 1); compiled symbolic / RK45 "
+                 + ", ".join(f"{v['symbolic_over_scipy']:.2f}" for v in planar["timing"].values()))
+    mujoco = result["mujoco"]
+    if "skipped" in mujoco:
+        lines.append(f"MuJoCo: skipped, {mujoco['skipped']}")
+    else:
+        open_loop, closed = mujoco["open_loop"], mujoco["closed_loop"]
+        lines.append(f"MuJoCo {mujoco['mujoco_version']} open loop ({open_loop['duration_s']:.0f} s): "
+                     f"arm {open_loop['arm_q_max_dev_rad']:.1e} rad, fuselage "
+                     f"{open_loop['fuselage_position_max_dev_m']:.1e} m, "
+                     f"{open_loop['fuselage_rotation_max_dev_rad']:.1e} rad (targets ≤ 1e-6) "
+                     f"over a motion of {open_loop['arm_q_range_rad']:.2f} rad, "
+                     f"{open_loop['fuselage_displacement_m']:.2f} m")
+        lines.append(f"MuJoCo closed-loop hover ({closed['duration_s']:.0f} s): drake_over_mujoco "
+                     f"{closed['drake_over_mujoco']:.2f} ({closed['drake_config']} vs "
+                     f"{closed['mujoco_config']}; target ≤ 1)")
     lines.append(f"versions: {result['versions']}, cpus: {result['cpu_count']}")
     return "\n".join(lines)

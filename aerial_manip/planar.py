@@ -404,7 +404,8 @@ def interaction_force(params: PlanarParams, theta, q, omega, omega_dot,
 
 
 def _unpack_state(x):
-    return tuple(x[i] for i in range(len(PLANAR_STATE_NAMES)))
+    # tolist: Python floats (T = float) are cheaper than numpy scalars.
+    return tuple(x.tolist())
 
 
 @TemplateSystem.define("PlanarHelicopterArm_")
@@ -451,11 +452,16 @@ def PlanarHelicopterArm_(T):
             self._torque_port = self.DeclareVectorInputPort("torque", 1)
             self._arm_rate_port = self.DeclareVectorInputPort("arm_rate", 1)
             self.DeclareContinuousState(n)
+            # Time is listed though no output depends on it: after a rejected
+            # runge_kutta5 step Drake restores xc through a live reference
+            # and notifies only the change of t, so a port cached on xc
+            # alone would feed the retry a stale value
+            # (tests/test_crossval_planar.py).
+            state_and_time = {self.time_ticket(), self.xc_ticket()}
             self._state_port = self.DeclareVectorOutputPort(
                 "state", n, self._calc_state,
-                prerequisites_of_calc={self.xc_ticket()})
-            state_and_inputs = {self.xc_ticket(),
-                                self.all_input_ports_ticket()}
+                prerequisites_of_calc=state_and_time)
+            state_and_inputs = state_and_time | {self.all_input_ports_ticket()}
             self._interaction_force_port = self.DeclareVectorOutputPort(
                 "interaction_force", 1, self._calc_interaction_force,
                 prerequisites_of_calc=state_and_inputs)

@@ -82,6 +82,12 @@ def test_bench_quick_writes_every_key(tmp_path):
         assert {"min", "median"} <= set(bench[key]) and bench[key]["min"] > 0
     assert {"serial", "process_pool", "speedup"} <= set(bench["kv_sweep_s"])
     assert bench["versions"]["drake"]
+    planar = bench["scipy_planar"]
+    assert planar["max_dev_overall"] < 1e-8 and all(r > 0 for r in planar["drake_over_scipy"].values())
+    mujoco = bench["mujoco"]
+    if "skipped" not in mujoco:
+        assert mujoco["open_loop"]["arm_q_max_dev_rad"] < 1e-6
+        assert mujoco["closed_loop"]["drake_over_mujoco"] > 0
 
 
 def test_analyze_sweep_map_and_arm_configuration(tmp_path):

@@ -1,0 +1,1 @@
+"""Cross-validation of the Drake models against independent implementations (SciPy, MuJoCo)."""
