@@ -115,19 +115,33 @@ class AirframeConfig:
 class ArmConfig:
     """The LWR arm under the fuselage."""
 
-    # Initial joint angles q1..q7, rad. Elbow bent: the tcp hangs 0.70 m behind and 1.3 m
-    # below the arm base (main_tail), the arm's CoG off the rotor axis.
-    q0_rad: list[float] = field(default_factory=lambda: [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0])
+    # Initial joint angles q1..q7, rad; empty (the default): the airframe's standard
+    # pose, ARM_POSES[airframe.name] (see Scenario.initial_arm_pose).
+    q0_rad: list[float] = field(default_factory=list)
     # Mount the gripper on the flange.
     gripper: bool = True
     # An object held by the gripper (frame E); zero by default.
     payload: RigidPayload = field(default_factory=RigidPayload)
 
     def validate(self, path: str = "arm") -> None:
-        _check_finite_vector(f"{path}.q0_rad", self.q0_rad, 7)
+        if len(self.q0_rad) != 0:
+            _check_finite_vector(f"{path}.q0_rad", self.q0_rad, 7)
         self.payload.validate(f"{path}.payload")
         if self.payload.mass_kg > 0 and not self.gripper:
             _fail(f"{path}.payload", "a payload needs the gripper (arm.gripper: true)")
+
+
+# The standard arm pose per airframe, q1..q7 in rad: both in the helicopter's symmetry
+# plane, elbow bent, well inside the joint limits.
+# main_tail: the tcp hangs 0.70 m behind and 1.3 m below the arm base; the arm's CoG is
+#   off the rotor axis (0.25 m aft: the bent-arm CoG torque the compensator removes).
+# flettner: the arm's CoG on the yaw axis (2 mm off), the start of the 8-DoF scheme
+#   of Fig. 3; the tcp 0.45 m behind and 0.88 m below Ho, 0.63 m from the shoulder, so
+#   a 0.3 m fuselage excursion leaves the elbow bent.
+ARM_POSES = {
+    "main_tail": (0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0),
+    "flettner": (0.0, -0.34, 0.0, -1.4, 0.0, 0.9, 0.0),
+}
 
 
 @dataclass
@@ -311,9 +325,9 @@ class ImpedanceConfig:
     damping_diag: list[float] = field(
         default_factory=lambda: [60.0, 60.0, 60.0, 4.0, 4.0, 4.0])
     # k_cog of f_CoG = -k_cog d - c_cog ḋ at the elbow, N/m (0: no CoG control).
-    cog_stiffness_N_m: float = 400.0
+    cog_stiffness_N_m: float = 800.0
     # c_cog, on the CoG's velocity along d relative to the fuselage, N s/m.
-    cog_damping_N_s_m: float = 30.0
+    cog_damping_N_s_m: float = 40.0
     # Plane P in the fuselage frame H (mode "plane"): normal (any length > 0), 1, and a
     # point, m. Default: the helicopter's vertical x–z symmetry plane (y_H = 0), which
     # holds Ho, the yaw axis and the arm base on both airframes. The CoG is kept from
@@ -327,7 +341,10 @@ class ImpedanceConfig:
     # so the null-space motion descends the CoG distance).
     cog_force_point: str = "elbow"
     # Joint damping added to τ_CoG before the projection (damps the self-motion), N m s/rad.
-    null_space_damping_N_m_s_rad: float = 1.0
+    # At 1 (with k_cog 400) the self-motion of the disturbed hover (gust + sway) swung the
+    # elbow round by 2-3 rad into another branch and stayed there, the CoG 55 mm off P;
+    # 4 with k_cog 800 brings it back (main_tail: 35 mm RMS, 3 mm at the end).
+    null_space_damping_N_m_s_rad: float = 4.0
     # Joint-limit avoidance in the null space: a spring pushes each joint back once it is
     # within the margin of its limit (the continuous plant does not enforce the limits),
     # N m/rad (0: off), and the margin, rad.
@@ -346,8 +363,13 @@ class ImpedanceConfig:
     # Mode "yaw_axis": admittance of the yaw joint. The controller integrates
     # ψ̇_d = τ_ψ / b_ψ (τ_ψ: the yaw-joint component of the 8-joint null-space torque of
     # eq. 16) into its output yaw_target, which the helicopter's yaw loop follows;
-    # b_ψ in N m s/rad.
-    yaw_joint_damping_N_m_s_rad: float = 50.0
+    # b_ψ in N m s/rad (at 50 the yaw took tens of seconds to follow a 0.15 m side
+    # offset of the tcp target).
+    yaw_joint_damping_N_m_s_rad: float = 10.0
+    # Mode "yaw_axis": stiffness of the yaw joint's null-space spring to the home heading
+    # (the yaw at start), N m/rad; weak, it only makes the yaw self-motion that leaves the
+    # CoG on the axis settle instead of drifting (0: off).
+    yaw_home_stiffness_N_m_rad: float = 0.5
     # Mode "yaw_axis": |ψ̇_d| limit, rad/s.
     yaw_rate_limit_rad_s: float = 0.3
     # Mode "yaw_axis": anti-windup, yaw_target stops moving away from the measured yaw
@@ -382,6 +404,8 @@ class ImpedanceConfig:
                   f"must be in (0, 1], got {self.torque_limit_fraction}")
         _check_positive(f"{path}.yaw_joint_damping_N_m_s_rad", self.yaw_joint_damping_N_m_s_rad)
         _check_positive(f"{path}.yaw_rate_limit_rad_s", self.yaw_rate_limit_rad_s)
+        _check_positive(f"{path}.yaw_home_stiffness_N_m_rad", self.yaw_home_stiffness_N_m_rad,
+                        allow_zero=True)
         if not 0.0 < self.yaw_offset_limit_rad <= math.pi:
             _fail(f"{path}.yaw_offset_limit_rad", f"must be in (0, pi], got {self.yaw_offset_limit_rad}")
         self.wall.validate(f"{path}.wall")
@@ -433,6 +457,12 @@ class Scenario:
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     # Standard gravity, m/s² (ISO 80000-3).
     gravity_m_s2: float = 9.81
+
+    def initial_arm_pose(self) -> list[float]:
+        """arm.q0_rad, or the airframe's standard pose (ARM_POSES) when it is empty, rad."""
+        if len(self.arm.q0_rad) != 0:
+            return [float(q) for q in self.arm.q0_rad]
+        return list(ARM_POSES[self.airframe.name])
 
     def validate(self) -> "Scenario":
         self.airframe.validate("airframe")

@@ -21,7 +21,7 @@ from .control.arm import JointHoldController
 from .control.helicopter import (AttitudeController, Compensator, HelicopterModel, PositionController,
                                  YawController)
 from .diagrams import add_ft_sensor
-from .plant import AerialManipulator, add_aerial_manipulator
+from .plant import AerialManipulator, add_aerial_manipulator, make_nominal_plant
 from .rotor import RotorDynamics, rotor_layout
 
 
@@ -167,7 +167,7 @@ def make_hover_diagram(scenario: Scenario | None = None, *, open_attitude_loop: 
         systems["arm"] = arm
     else:
         arm = builder.AddNamedSystem("arm.hold_controller", JointHoldController(
-            scenario, scenario.arm.q0_rad, scenario.arm_hold))
+            scenario, scenario.initial_arm_pose(), scenario.arm_hold))
         builder.Connect(arm_state, arm.GetInputPort("arm_state"))
         builder.Connect(fuselage_state, arm.GetInputPort("fuselage_state"))
         torque = arm.GetOutputPort("arm_torque")
@@ -254,15 +254,24 @@ def trim_hover(hover: HoverDiagram, context=None, *, tolerance: float = 1e-10,
         if residual <= tolerance or iteration == max_iterations:
             break
         A = state_jacobian(hover, context)
-        step = np.linalg.lstsq(A, -xdot, rcond=None)[0]
         x = context.get_continuous_state_vector().CopyToVector()
-        # Backtracking: far from the equilibrium a full Newton step can overshoot.
-        for _ in range(12):
-            context.SetContinuousState(x + step)
-            trial = np.abs(diagram.EvalTimeDerivatives(context).CopyToVector()).max()
-            if np.isfinite(trial) and trial < residual:
-                break
-            step = 0.5 * step
+        # Two candidates, the better taken: the Newton step, and the step without the
+        # nearly singular directions. A nearly neutral mode (the 8-DoF scheme's yaw
+        # self-motion, |λ| ~ 1e-6 against 1e6) makes the full step huge along it, and
+        # backtracking it then crawls.
+        best, best_x = residual, x
+        for rcond in (None, 1e-10):
+            step = np.linalg.lstsq(A, -xdot, rcond=rcond)[0]
+            # Backtracking: far from the equilibrium a full Newton step can overshoot.
+            for _ in range(12):
+                context.SetContinuousState(x + step)
+                trial = np.abs(diagram.EvalTimeDerivatives(context).CopyToVector()).max()
+                if np.isfinite(trial) and trial < residual:
+                    if trial < best:
+                        best, best_x = trial, x + step
+                    break
+                step = 0.5 * step
+        context.SetContinuousState(best_x)
     return Trim(context=context, residual=residual, iterations=iteration)
 
 
@@ -519,6 +528,26 @@ def step_metrics(time_s, position, target, *, band: float = 0.02) -> dict:
         settling_time_s=(float(time_s[outside[-1] + 1]) if outside.size else 0.0) if settled else None)
 
 
+def cog_distances(hover: HoverDiagram, run: HoverRun):
+    """(signed distance to the plane P, horizontal distance to the yaw axis), m, of the
+    arm's CoG (links, gripper, payload) at every logged sample of ``run``."""
+    am = make_nominal_plant(hover.scenario)
+    plant = am.plant
+    context = plant.CreateDefaultContext()
+    config = hover.scenario.impedance
+    n_H = np.asarray(config.plane_normal_H, float) / np.linalg.norm(config.plane_normal_H)
+    p_H = np.asarray(config.plane_point_H_m, float)
+    plane, axis = [], []
+    for fuselage, arm in zip(run.fuselage_state, run.arm_state):
+        plant.SetPositions(context, am.airframe, fuselage[:6])
+        plant.SetPositions(context, am.arm, arm[:7])
+        r = plant.CalcCenterOfMassPositionInWorld(context, am.arm_and_gripper_instances())
+        X_WH = plant.EvalBodyPoseInWorld(context, am.fuselage)
+        plane.append(float((X_WH.rotation() @ n_H) @ (r - X_WH @ p_H)))
+        axis.append(float(np.hypot(*(r - fuselage[3:6])[:2])))
+    return np.array(plane), np.array(axis)
+
+
 def hover_study(scenario: Scenario, *, step_m: float = 2.0, duration_s: float = 15.0,
                 ee_target_W=None, out=None) -> dict:
     """Trim, linearise, measure cross-coupling, simulate a step along x; returns the summary.
@@ -574,6 +603,10 @@ def hover_study(scenario: Scenario, *, step_m: float = 2.0, duration_s: float = 
                        ee_position_error_max_m=float(error.max()),
                        cog_plane_distance_rms_m=float(np.sqrt(np.mean(run.cog_distance[:, 0] ** 2))),
                        cog_distance_to=hover.scenario.impedance.mode)
+        # Both distances for every mode, so that the modes compare on either.
+        plane, axis = cog_distances(hover, run)
+        metrics.update(cog_distance_rms_m=dict(plane=float(np.sqrt(np.mean(plane ** 2))),
+                                               yaw_axis=float(np.sqrt(np.mean(axis ** 2)))))
     eigenvalues = [m.eigenvalue for m in hover_modes]
     summary = dict(
         trim_converged=bool(trimmed),

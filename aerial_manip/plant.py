@@ -184,8 +184,9 @@ def _populate(plant: MultibodyPlant, scene_graph, scenario: Scenario) -> AerialM
     plant.Finalize()
 
     arm_joints = tuple(plant.GetJointByName(name, arm) for name in ARM_JOINT_NAMES)
-    _check_initial_arm_pose(scenario.arm.q0_rad, arm_joints)
-    for joint, angle in zip(arm_joints, scenario.arm.q0_rad):
+    q0 = scenario.initial_arm_pose()
+    _check_initial_arm_pose(q0, arm_joints)
+    for joint, angle in zip(arm_joints, q0):
         joint.set_default_angle(angle)
     return AerialManipulator(
         plant=plant, scene_graph=scene_graph, airframe=airframe, arm=arm, gripper=gripper,

@@ -22,7 +22,7 @@ def _pull_the_pole(pull_N, duration_s=0.6):
     builder = DiagramBuilder()
     am = add_aerial_manipulator(builder, scenario)
     plant = am.plant
-    hold = builder.AddSystem(JointHoldController(scenario, scenario.arm.q0_rad, scenario.arm_hold))
+    hold = builder.AddSystem(JointHoldController(scenario, scenario.initial_arm_pose(), scenario.arm_hold))
     builder.Connect(plant.get_state_output_port(am.arm), hold.GetInputPort("arm_state"))
     fuselage = builder.AddSystem(ConstantVectorSource(np.zeros(12)))
     builder.Connect(fuselage.get_output_port(), hold.GetInputPort("fuselage_state"))

@@ -16,13 +16,13 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource, LogVectorOutput
 
-from aerial_manip.config import ConfigError
+from aerial_manip.config import ARM_POSES, ConfigError
 from aerial_manip.control.arm import JointHoldController
 from aerial_manip.control.impedance import (CartesianImpedanceController, ImpedanceConfig,
                                             JointTorqueLag, ProtectionWallConfig, ee_target_vector)
 from aerial_manip.diagrams import add_ft_sensor
 from aerial_manip.hover import add_helicopter
-from aerial_manip.plant import add_aerial_manipulator
+from aerial_manip.plant import add_aerial_manipulator, make_nominal_plant
 from conftest import scenario_for
 
 LWR_TORQUE_LIMITS = np.array([176, 176, 100, 100, 100, 38, 38], float)  # N m, KUKA LWR 4+
@@ -211,7 +211,7 @@ def test_cartesian_spring_pulls_toward_the_target_with_gains_in_the_base_frame()
 
 def test_torques_are_clipped_to_the_effort_limits():
     scenario = fixed_scenario()
-    q = np.array(scenario.arm.q0_rad)
+    q = np.array(scenario.initial_arm_pose())
     far = ImpedanceConfig(stiffness_diag=[5e4, 5e4, 5e4, 500.0, 500.0, 500.0])
     for fraction in (1.0, 0.5):
         far.torque_limit_fraction = fraction
@@ -234,7 +234,7 @@ def test_static_stiffness_on_a_fixed_base():
     The CoG term is off so that the null-space torque vanishes at rest (no leak)."""
     config = ImpedanceConfig(stiffness_diag=[800.0, 1200.0, 1000.0, 60.0, 80.0, 70.0],
                              cog_stiffness_N_m=0.0)
-    q0 = fixed_scenario().arm.q0_rad
+    q0 = fixed_scenario().initial_arm_pose()
     force = np.array([10.0, -6.0, 8.0])  # N, in W
     simulator, h = fixed_base_loop(config, q0, force_W=force)
     simulator.AdvanceTo(4.0)
@@ -292,7 +292,7 @@ def test_null_space_torque_exerts_no_task_force(mode):
 
 def test_cog_approaches_the_plane_while_the_end_effector_stays_on_target():
     simulator, h = fixed_base_loop(ImpedanceConfig(), Q_ELBOW_OUT, log_period_s=0.05)
-    simulator.AdvanceTo(5.0)
+    simulator.AdvanceTo(8.0)  # the damped self-motion: 83 -> 3 mm in 8 s
     distance = log_data(simulator, h["logs"]["cog_distance"])[0]
     error = np.linalg.norm(log_data(simulator, h["logs"]["ee_position_error"]), axis=0)
     assert abs(distance[0]) > 0.08  # m, start: elbow out
@@ -337,7 +337,7 @@ def test_protection_wall_repels_and_lets_the_end_effector_slide():
     """Target 0.10 m beyond a wall and 0.10 m along it: the tcp stops at the wall with the
     series-spring penetration K s / (K + k_wall) and reaches the target's lateral position."""
     scenario = fixed_scenario()
-    q0 = scenario.arm.q0_rad
+    q0 = scenario.initial_arm_pose()
     config = ImpedanceConfig()
     probe = CartesianImpedanceController(scenario, config)
     am_context = probe._nominal  # the controller's model: X_Wm at the fixed fuselage pose
@@ -362,11 +362,11 @@ def test_protection_wall_repels_and_lets_the_end_effector_slide():
 
 # ------------------------------------------------------------------ hover, 8-DoF yaw axis
 
-def hover_with_impedance(mode, q0, duration_s):
+def hover_with_impedance(mode, q0, duration_s, target_offset_W=(0.0, 0.0, 0.0)):
     """The Flettner hovering under its helicopter loops with the arm under the impedance
-    controller holding the tcp at its initial world pose; in mode yaw_axis the yaw loop
-    follows the controller's yaw_target. Returns (CoG horizontal distance to the yaw
-    axis at the end, final tcp error, max |roll|, |pitch|)."""
+    controller holding the tcp at its initial world pose (moved by ``target_offset_W``,
+    m); in mode yaw_axis the yaw loop follows the controller's yaw_target. Returns (CoG
+    horizontal distance to the yaw axis at the end, final tcp error, max |roll|, |pitch|)."""
     scenario = scenario_for("flettner", arm={"q0_rad": [float(x) for x in q0]})
     builder = DiagramBuilder()
     am = add_aerial_manipulator(builder, scenario)
@@ -379,6 +379,7 @@ def hover_with_impedance(mode, q0, duration_s):
     builder.Connect(fuselage, controller.GetInputPort("fuselage_state"))
     builder.Connect(controller.GetOutputPort("arm_torque"), plant.get_actuation_input_port(am.arm))
     target = controller.ee_target_here(np.zeros(12), np.r_[q0, np.zeros(7)])
+    target[:3] += target_offset_W
     builder.Connect(builder.AddNamedSystem("ee_target", ConstantVectorSource(target)).get_output_port(),
                     controller.GetInputPort("ee_target"))
     builder.Connect(builder.AddNamedSystem("position_target", ConstantVectorSource(np.zeros(3))).get_output_port(),
@@ -405,13 +406,14 @@ def hover_with_impedance(mode, q0, duration_s):
 
 
 def test_yaw_axis_mode_brings_the_cog_closer_to_the_yaw_axis_than_the_plane_mode():
-    """Flettner (paper Fig. 3): from the same pose and tcp target, 6 s of hover. The plane
-    mode only removes the lateral CoG offset; the 8-DoF mode also yaws the helicopter
-    (measured: 0.172 m vs 0.139 m)."""
-    q0 = [0.3, 0.9, 0.3, -1.6, 0.2, 0.8, 0.0]
-    plane, plane_error, plane_tilt = hover_with_impedance("plane", q0, 6.0)
-    yaw, yaw_error, yaw_tilt = hover_with_impedance("yaw_axis", q0, 6.0)
-    assert yaw < plane - 0.02, (yaw, plane)
+    """Flettner (paper Fig. 3), standard pose (CoG on the yaw axis), the tcp target moved
+    0.15 m sideways, 10 s of hover. The plane mode keeps the CoG in the symmetry plane;
+    the 8-DoF mode also yaws the helicopter toward the line base-axis-tcp (measured: 25.0
+    vs 19.4 mm from the axis)."""
+    q0 = list(ARM_POSES["flettner"])
+    plane, plane_error, plane_tilt = hover_with_impedance("plane", q0, 10.0, (0.0, 0.15, 0.0))
+    yaw, yaw_error, yaw_tilt = hover_with_impedance("yaw_axis", q0, 10.0, (0.0, 0.15, 0.0))
+    assert yaw < plane - 0.004, (yaw, plane)
     assert plane_error < 2e-3 and yaw_error < 2e-3  # m: the arm keeps the tcp on the target
     assert max(plane_tilt, yaw_tilt) < 0.05  # rad: a calm hover
 
@@ -420,13 +422,13 @@ def test_yaw_target_integrates_the_yaw_joint_torque():
     scenario = scenario_for("flettner")
     config = ImpedanceConfig(mode="yaw_axis")
     controller = CartesianImpedanceController(scenario, config)
-    q = np.array([0.3, 0.9, 0.3, -1.6, 0.2, 0.8, 0.0])
+    q = np.array([0.5, -0.34, 0.4, -1.2, 0.2, 0.9, 0.0])
     fuselage = np.r_[0.0, 0.0, 0.4, np.zeros(9)]
     context = fix_inputs(controller, np.r_[q, np.zeros(7)], fuselage)
-    controller.set_yaw_target(context, 0.4)
+    controller.set_yaw_target(context, 0.4)  # and the home heading: no home torque here
     np.testing.assert_allclose(controller.GetOutputPort("yaw_target").Eval(context), [0.4], rtol=1e-15)
     tau_psi = controller.torque_terms(context)["yaw_torque"]
-    assert abs(tau_psi) > 0.1  # N m: the CoG is 0.29 m off the axis and not in balance
+    assert abs(tau_psi) > 0.1  # N m: the CoG is 0.05 m off the axis and not in balance
     rate = controller.EvalTimeDerivatives(context).CopyToVector()[0]
     np.testing.assert_allclose(rate, np.clip(tau_psi / config.yaw_joint_damping_N_m_s_rad,
                                              -config.yaw_rate_limit_rad_s, config.yaw_rate_limit_rad_s),
@@ -520,3 +522,15 @@ def test_null_space_keeps_joints_off_their_limits():
     # Projected into the null space: no end-effector wrench, J⁺ᵀ τ_NSp = 0.
     np.testing.assert_allclose(terms["J_pinv"].T @ terms["null_space"], np.zeros(6), atol=1e-9)
     assert terms["null_space"][2] < 0
+
+
+def test_flettner_standard_pose_carries_the_arm_cog_on_the_yaw_axis():
+    """The start of the 8-DoF scheme (Fig. 3): with the fuselage level, the arm's CoG is
+    within 3 mm of the yaw axis, every joint at least 0.3 rad inside its limits."""
+    scenario = scenario_for("flettner")
+    am = make_nominal_plant(scenario)
+    context = am.plant.CreateDefaultContext()
+    r = am.plant.CalcCenterOfMassPositionInWorld(context, am.arm_and_gripper_instances())
+    assert np.hypot(r[0], r[1]) < 3e-3, r
+    for joint, q in zip(am.arm_joints, ARM_POSES["flettner"]):
+        assert joint.position_lower_limits()[0] + 0.3 < q < joint.position_upper_limits()[0] - 0.3

@@ -27,6 +27,8 @@ def with_parameter(scenario: Scenario, parameter: str, value: float) -> Scenario
     section, name, *index = SWEEP_PARAMETERS[parameter]
     scenario = copy.deepcopy(scenario)
     if index:
+        if (section, name) == ("arm", "q0_rad"):
+            scenario.arm.q0_rad = scenario.initial_arm_pose()  # the airframe's pose, then one joint
         getattr(getattr(scenario, section), name)[index[0]] = float(value)
     else:
         setattr(getattr(scenario, section), name, float(value))

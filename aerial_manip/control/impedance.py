@@ -49,7 +49,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RollPitchYaw, inv
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import LeafSystem_, ValueProducer
+from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..config import ConfigError, ImpedanceConfig, ProtectionWallConfig, Scenario  # noqa: F401 (re-export)
@@ -111,7 +111,9 @@ def CartesianImpedanceController_(T):
         CoM Ho (p_WH). The 8-joint chain is [yaw, q1..q7]; the Jacobians of E and of the
         elbow get the yaw column (z_W; z_W × (p − p_WH)), d is the horizontal vector from
         the axis to the CoG. The yaw component τ_ψ of the 8-joint null-space torque
-        ``N_8ᵀ J_4,8ᵀ f_CoG`` (eq. 16 with the extended Jacobians) drives an admittance: the continuous state ψ_d (1, rad; the output ``yaw_target``)
+        ``N_8ᵀ (J_4,8ᵀ f_CoG + τ_home)`` (eq. 16 with the extended Jacobians; τ_home: a
+        weak spring of the yaw joint to the home heading, parameter, set with
+        ``set_yaw_target``) drives an admittance: the continuous state ψ_d (1, rad; the output ``yaw_target``)
         obeys ``ψ̇_d = clip(τ_ψ / b_ψ, ±yaw_rate_limit_rad_s)``, held (anti-windup)
         while ψ_d leads the measured yaw by more than ``yaw_offset_limit_rad`` in that
         direction. The yaw loop keeps its angle feedback, so a yaw disturbance torque
@@ -119,9 +121,8 @@ def CartesianImpedanceController_(T):
         ``set_yaw_target`` (its default is 0). The arm's torques keep the 7-joint
         projector, so the yaw (moved by its own loop, not by a torque) cannot push the
         tcp off the target; the equilibria are those of the 8-joint scheme (τ_ψ = 0 and
-        no 7-joint null-space torque). A pose with the arm in the helicopter's symmetry
-        plane and the elbow on the far side from the yaw axis is such an equilibrium,
-        but an unstable one: the elbow swings round toward the axis.
+        no 7-joint null-space torque); the Flettner's standard pose (CoG on the axis) is
+        one.
 
         .. pydrake_system::
 
@@ -187,6 +188,8 @@ def CartesianImpedanceController_(T):
             if self._yaw_mode:
                 yaw_state = self.DeclareContinuousState(1)
                 self.DeclareStateOutputPort("yaw_target", yaw_state)
+                # The home heading ψ_home (rad) of the yaw joint's null-space spring.
+                self._yaw_home_index = self.DeclareNumericParameter(BasicVector_[T]([0.0]))
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._scenario, other._config, converter=converter)
@@ -243,8 +246,10 @@ def CartesianImpedanceController_(T):
             derivatives.get_mutable_vector().SetFromVector([rate])
 
         def set_yaw_target(self, context, yaw_rad) -> None:
-            """Mode yaw_axis: sets the integrator ψ_d (rad) in this system's ``context``."""
+            """Mode yaw_axis: sets the integrator ψ_d and the home heading ψ_home (rad) in
+            this system's ``context``."""
             context.SetContinuousState([yaw_rad])
+            context.get_mutable_numeric_parameter(self._yaw_home_index).SetAtIndex(0, yaw_rad)
 
         def torque_terms(self, context) -> dict:
             """The parts of τ_d (each 7, N m) at ``context``: ``cartesian``, ``wall``,
@@ -333,7 +338,13 @@ def CartesianImpedanceController_(T):
                 col_E = np.concatenate([cross3(z, p_WE - p_WHo), z])
                 J_8 = np.hstack([col_E.reshape(6, 1), J_q])
                 J_4_8 = np.hstack([cross3(z, p_W4 - p_WHo).reshape(3, 1), J_4])
-                tau_cog_8 = J_4_8.T @ f_cog + np.concatenate([[0.0 * v_arm[0]], joint_damping])
+                # The yaw joint's own null-space task: a weak spring to the home heading.
+                # With the CoG on the axis, yawing does not move the CoG, and without
+                # it that self-motion is neutral (λ ≈ 4e-6: no isolated equilibrium).
+                home = context.get_numeric_parameter(self._yaw_home_index)[0]
+                heading = np.arctan2(np.sin(s[2] - home), np.cos(s[2] - home))
+                tau_home = -cfg.yaw_home_stiffness_N_m_rad * heading
+                tau_cog_8 = J_4_8.T @ f_cog + np.concatenate([[tau_home], joint_damping])
                 J_8_pinv = _damped_pinv(J_8, cfg.pinv_damping)
                 tau_nsp_8 = tau_cog_8 - (J_8_pinv @ J_8).T @ tau_cog_8
                 terms.update(J_8=J_8, J_8_pinv=J_8_pinv, cog_8=tau_cog_8, null_space_8=tau_nsp_8,
