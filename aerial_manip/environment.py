@@ -161,11 +161,11 @@ def GraspCoupling_(T):
         def grasp_force_W(self, context):
             """Force on the gripper at its tcp (N, in W); the pole feels the opposite."""
             c = self._config
-            p_tcp, v_tcp = self._point(context, self._gripper, self._p_G)
-            p_grasp, v_grasp = self._point(context, self._pole, self._p_P)
             closing = self._grasp.Eval(context)[0]
             if T is float and closing == 0.0:
                 return np.zeros(3)  # open gripper: skips two pose lookups per stage
+            p_tcp, v_tcp = self._point(context, self._gripper, self._p_G)
+            p_grasp, v_grasp = self._point(context, self._pole, self._p_P)
             return closing * (c.grasp_stiffness_N_m * (p_grasp - p_tcp) + c.grasp_damping_N_s_m * (v_grasp - v_tcp))
 
         def _calc_grasp_force(self, context, output):
