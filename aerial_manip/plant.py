@@ -136,15 +136,16 @@ def add_aerial_manipulator(builder: DiagramBuilder, scenario: Scenario) -> Aeria
     return _populate(plant, scene_graph, scenario)
 
 
-def make_nominal_plant(scenario: Scenario) -> AerialManipulator:
-    """A standalone plant (no SceneGraph, no scene) with the model's nominal parameters.
+def make_nominal_plant(scenario: Scenario, *, time_step: float = 0.0) -> AerialManipulator:
+    """A standalone plant (no SceneGraph, no scene) with the model's nominal parameters,
+    continuous (``time_step`` 0) or discrete (s).
 
     Controllers that need a model of the system (gravity compensation, inverse
     dynamics D̃) own one of these, so they never read the true plant's state of mind.
     """
     nominal = copy.deepcopy(scenario)
     nominal.scene.enabled = False
-    return _populate(MultibodyPlant(time_step=0.0), None, nominal)
+    return _populate(MultibodyPlant(time_step=time_step), None, nominal)
 
 
 def _populate(plant: MultibodyPlant, scene_graph, scenario: Scenario) -> AerialManipulator:

@@ -22,11 +22,12 @@ import time
 import numpy as np
 from pydrake.math import RollPitchYaw
 from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlant
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from ..config import Scenario
+from ..plant import make_nominal_plant
 from ..rotor import cross3
 from .mujoco_model import MujocoAerialManipulator, make_mujoco_model
 
@@ -471,12 +472,7 @@ class HoverLawSystem(LeafSystem):
 
 def _drake_hover_diagram(scenario: Scenario, law: HoverLaw, time_step_s: float):
     """The plant (continuous, or discrete at ``time_step_s`` > 0) and a ``HoverLawSystem``."""
-    # The model of make_nominal_plant, at the requested time step.
-    from ..plant import _populate
-
-    nominal = copy.deepcopy(scenario)
-    nominal.scene.enabled = False
-    am = _populate(MultibodyPlant(time_step=time_step_s), None, nominal)
+    am = make_nominal_plant(scenario, time_step=time_step_s)
     builder = DiagramBuilder()
     plant = builder.AddNamedSystem("plant", am.plant)
     controller = builder.AddNamedSystem("hover_law", HoverLawSystem(law, am, time_step_s))
