@@ -39,8 +39,8 @@ def run_bench(*, quick: bool = False, repeat: int = 3, out=None) -> dict:
     from .hover import linearize_hover, make_hover_diagram, simulate_hover, trim_hover
     from .mission import MissionScenario, make_mission_diagram, simulate_mission
 
-    if repeat < 1:
-        raise ValueError(f"--repeat: must be >= 1, got {repeat}")
+    if repeat < 3:
+        raise ValueError(f"--repeat: a min and a median need at least 3 runs, got {repeat}")
     hover_s = 2.0 if quick else 10.0
     hover = make_hover_diagram(Scenario())
     trim = trim_hover(hover)
@@ -57,11 +57,11 @@ def run_bench(*, quick: bool = False, repeat: int = 3, out=None) -> dict:
         with make_executor("process", max_workers=2) as executor:
             return [f.result() for f in [executor.submit(kv_eigenvalues, Scenario(), chunk)
                                          for chunk in np.array_split(values, 2)]]
-    times, _ = _timed(pooled, 1 if quick else repeat)
+    times, _ = _timed(pooled, repeat)
     kv_pool = _stats(times)
     mission_s = 2.0 if quick else MissionScenario().duration_s
     rtfs, wall = [], []
-    for _ in range(1 if quick else max(1, repeat)):
+    for _ in range(repeat):
         md = make_mission_diagram(MissionScenario(duration_s=mission_s))
         run = simulate_mission(md)
         rtfs.append(run.sim_time_s / run.wall_time_s)
@@ -71,10 +71,10 @@ def run_bench(*, quick: bool = False, repeat: int = 3, out=None) -> dict:
     # Cross-validation: the planar Section II model against plain SciPy; the plant and a
     # closed-loop hover against MuJoCo (optional extra ``bench``).
     from .crossval.planar_scipy import planar_crossval
-    scipy_planar = planar_crossval(quick=quick, repeat=max(1, repeat))
+    scipy_planar = planar_crossval(quick=quick, repeat=repeat)
     try:
         from .crossval.mujoco_compare import mujoco_crossval
-        mujoco = mujoco_crossval(quick=quick)
+        mujoco = mujoco_crossval(quick=quick, repeat=repeat)
     except ImportError as error:
         mujoco = dict(skipped=f"mujoco not installed ({error}); pip install 'aerial-manip[bench]'")
 

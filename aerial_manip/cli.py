@@ -288,8 +288,8 @@ def _cmd_mission(args: argparse.Namespace) -> int:
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench import format_bench, run_bench
-    if args.repeat < 1:
-        raise ConfigError(f"--repeat: must be >= 1, got {args.repeat}")
+    if args.repeat < 3:
+        raise ConfigError(f"--repeat: a min and a median need at least 3 runs, got {args.repeat}")
     out = Path(args.out) if args.out else _default_out("bench")
     result = run_bench(quick=args.quick, repeat=args.repeat, out=out)
     print(format_bench(result))
@@ -340,7 +340,7 @@ def make_parser() -> argparse.ArgumentParser:
 
     bench = commands.add_parser("bench", help="speed and memory figures (bench.json)")
     bench.add_argument("--quick", action="store_true", help="short runs (for CI)")
-    bench.add_argument("--repeat", type=int, default=3, help="repeats per figure (min and median)")
+    bench.add_argument("--repeat", type=int, default=3, help="runs per figure, >= 3 (min and median)")
     bench.add_argument("--out", help="output folder (default: results/bench-TIME)")
     bench.set_defaults(run=_cmd_bench)
 

@@ -74,7 +74,7 @@ def test_analyze_rejects_bad_input(capsys, tmp_path):
 
 
 def test_bench_quick_writes_every_key(tmp_path):
-    assert main(["bench", "--quick", "--repeat", "2", "--out", str(tmp_path)]) == 0
+    assert main(["bench", "--quick", "--repeat", "3", "--out", str(tmp_path)]) == 0
     bench = json.loads((tmp_path / "bench.json").read_text())
     for key in ("hover_rtf", "mission_rtf", "linearize_ms", "kv_sweep_s", "peak_rss_mb", "versions", "cpu_count"):
         assert key in bench, key
@@ -82,6 +82,7 @@ def test_bench_quick_writes_every_key(tmp_path):
         assert {"min", "median"} <= set(bench[key]) and bench[key]["min"] > 0
     assert {"serial", "process_pool", "speedup"} <= set(bench["kv_sweep_s"])
     assert bench["versions"]["drake"]
+    assert all(bench[key]["runs"] == 3 for key in ("hover_rtf", "mission_rtf", "linearize_ms"))
     planar = bench["scipy_planar"]
     assert planar["max_dev_overall"] < 1e-8 and all(r > 0 for r in planar["drake_over_scipy"].values())
     mujoco = bench["mujoco"]

@@ -629,9 +629,10 @@ def compare_closed_loop_hover(scenario: Scenario | None = None, duration_s: floa
     return result
 
 
-def mujoco_crossval(quick: bool = False) -> dict:
+def mujoco_crossval(quick: bool = False, repeat: int = 3) -> dict:
     """Mass matrices (both airframes), the open loop (5 s; quick 1 s) and the closed-loop
-    hover (10 s, 3 repeats; quick 2 s, 1 repeat) of the default scenario, for ``bench.json``."""
+    hover (10 s; quick 2 s; wall times the fastest of ``repeat``) of the default scenario,
+    for ``bench.json``."""
     mujoco = _mujoco()
     mass_matrix = {}
     for airframe in ("main_tail", "flettner"):
@@ -642,4 +643,4 @@ def mujoco_crossval(quick: bool = False) -> dict:
         mujoco_version=mujoco.__version__,
         mass_matrix=mass_matrix,
         open_loop=compare_open_loop(duration_s=1.0 if quick else 5.0),
-        closed_loop=compare_closed_loop_hover(duration_s=2.0 if quick else 10.0, repeats=1 if quick else 3))
+        closed_loop=compare_closed_loop_hover(duration_s=2.0 if quick else 10.0, repeats=repeat))
