@@ -154,6 +154,7 @@ __all__ = [
     "hover_lift_force",
     "interaction_force",
     "kv_bound",
+    "compile_planar_loop",
     "make_planar_diagram",
     "planar_accelerations",
     "simulate_energy_flow",
@@ -708,6 +709,33 @@ def make_planar_diagram(params: PlanarParams | None = None,
     return diagram
 
 
+# Outputs of compile_planar_loop, after the 8 states [PLANAR_STATE_NAMES, H].
+COMPILED_OUTPUTS = ("interaction_force", "power", "desired_attitude")
+
+
+def compile_planar_loop(params: PlanarParams | None = None,
+                        controller_params: PlanarControllerParams | None = None):
+    """make_planar_diagram's closed loop as one Drake ``SymbolicVectorSystem``: the
+    diagram converted with ``ToSymbolic`` and evaluated once on symbolic states, so its
+    derivatives and outputs are expressions evaluated in C++, without a Python
+    callback per evaluation (~10x faster to simulate; the same equations).
+
+    State (8): PLANAR_STATE_NAMES then H (J). Output (11): the state, then F_int (N),
+    the power F_int v_x (W) and theta_d (rad), COMPILED_OUTPUTS.
+    """
+    from pydrake.symbolic import Expression, MakeVectorContinuousVariable
+    from pydrake.systems.primitives import SymbolicVectorSystem
+
+    symbolic = make_planar_diagram(params, controller_params).ToSymbolic()
+    context = symbolic.CreateDefaultContext()
+    x = MakeVectorContinuousVariable(len(PLANAR_STATE_NAMES) + 1, "x")
+    context.SetContinuousState([Expression(v) for v in x])
+    dynamics = symbolic.EvalTimeDerivatives(context).CopyToVector()
+    outputs = [symbolic.GetOutputPort(name).Eval(context)[0] for name in COMPILED_OUTPUTS]
+    return SymbolicVectorSystem(state=x, dynamics=dynamics,
+                                output=np.concatenate([[Expression(v) for v in x], outputs]))
+
+
 # Integration settings of simulate_energy_flow: Drake's adaptive RK3 with
 # error control at this relative accuracy and step bound.
 ENERGY_FLOW_ACCURACY = 1e-8  # Drake integrator target accuracy, unitless
@@ -745,6 +773,7 @@ def simulate_energy_flow(params: PlanarParams | None,
                          log_period: float = ENERGY_FLOW_LOG_PERIOD,
                          max_tilt: float | None = None,
                          max_steps: int | None = None,
+                         compiled: bool = True,
                          ) -> EnergyFlowResult:
     """Simulates make_planar_diagram from the plant state ``x0`` (7,
     PLANAR_STATE_NAMES; H starts at 0) for ``duration`` s and logs the
@@ -755,7 +784,10 @@ def simulate_energy_flow(params: PlanarParams | None,
     or whose desired attitude reaches ±π/2 (the controller's validity ends there), or
     whose state is not finite; ``max_steps`` stops a stalled run. A stopped run ends at
     the stopping time and says why in ``divergence``. A monitor that never fires does
-    not change the numbers."""
+    not change the numbers.
+
+    ``compiled`` (default): simulate compile_planar_loop's C++ system; else the diagram
+    of Python systems (the same equations; tests/test_planar.py compares the two)."""
     params = PlanarParams() if params is None else params
     controller_params = (PlanarControllerParams()
                          if controller_params is None else controller_params)
@@ -766,14 +798,19 @@ def simulate_energy_flow(params: PlanarParams | None,
             f"{PLANAR_STATE_NAMES}, got shape {x0.shape}")
     _require_positive("simulate_energy_flow", "duration", duration)
     builder = DiagramBuilder()
-    loop = builder.AddNamedSystem(
-        "planar", make_planar_diagram(params, controller_params))
-    loggers = {
-        name: LogVectorOutput(loop.GetOutputPort(name), builder, log_period)
-        for name in ("state", "interaction_force", "power", "energy")
-    }
-    for name, logger in loggers.items():
-        logger.set_name(f"log.{name}")
+    if compiled:
+        loop = builder.AddNamedSystem("planar", compile_planar_loop(params, controller_params))
+        log = LogVectorOutput(loop.get_output_port(), builder, log_period)
+        log.set_name("log.outputs")
+    else:
+        loop = builder.AddNamedSystem(
+            "planar", make_planar_diagram(params, controller_params))
+        loggers = {
+            name: LogVectorOutput(loop.GetOutputPort(name), builder, log_period)
+            for name in ("state", "interaction_force", "power", "energy")
+        }
+        for name, logger in loggers.items():
+            logger.set_name(f"log.{name}")
     diagram = builder.Build()
     diagram.set_name("planar_energy_flow")
 
@@ -782,39 +819,59 @@ def simulate_energy_flow(params: PlanarParams | None,
         integration_scheme="runge_kutta3", max_step_size=max_step_size,
         accuracy=accuracy, use_error_control=True), simulator)
     context = simulator.get_mutable_context()
-    plant = loop.GetSubsystemByName("planar.plant")
-    plant.GetMyMutableContextFromRoot(context).SetContinuousState(x0)
-    energy = loop.GetSubsystemByName("planar.energy")
-    energy.set_integral_value(
-        energy.GetMyMutableContextFromRoot(context), [0.0])
+    if compiled:
+        loop.GetMyMutableContextFromRoot(context).SetContinuousState(np.r_[x0, 0.0])
+    else:
+        plant = loop.GetSubsystemByName("planar.plant")
+        plant.GetMyMutableContextFromRoot(context).SetContinuousState(x0)
+        energy = loop.GetSubsystemByName("planar.energy")
+        energy.set_integral_value(
+            energy.GetMyMutableContextFromRoot(context), [0.0])
     if max_tilt is not None or max_steps is not None:
-        simulator.set_monitor(_divergence_monitor(diagram, loop, max_tilt, max_steps))
+        simulator.set_monitor(_divergence_monitor(diagram, loop, max_tilt, max_steps, compiled))
     simulator.Initialize()
     status = simulator.AdvanceTo(duration)
     divergence = None
     if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
         divergence = status.message()
 
-    logs = {name: logger.FindLog(context) for name, logger in loggers.items()}
+    n = len(PLANAR_STATE_NAMES)
+    if compiled:
+        data = log.FindLog(context).data()
+        time = log.FindLog(context).sample_times().copy()
+        states, energy_J = data[:n].T.copy(), data[n].copy()
+        interaction, power = data[n + 1].copy(), data[n + 2].copy()
+    else:
+        logs = {name: logger.FindLog(context) for name, logger in loggers.items()}
+        time = logs["state"].sample_times().copy()
+        states, energy_J = logs["state"].data().T.copy(), logs["energy"].data()[0].copy()
+        interaction = logs["interaction_force"].data()[0].copy()
+        power = logs["power"].data()[0].copy()
     v_max = abs(float(x0[state_index("v_x")]))
     return EnergyFlowResult(
-        divergence=divergence,
-        time=logs["state"].sample_times().copy(),
-        states=logs["state"].data().T.copy(),
-        interaction_force=logs["interaction_force"].data()[0].copy(),
-        power=logs["power"].data()[0].copy(),
-        energy=logs["energy"].data()[0].copy(),
+        divergence=divergence, time=time, states=states, interaction_force=interaction,
+        power=power, energy=energy_J,
         v_max=v_max,
         k_v=controller_params.k_v,
         k_v_bound=(kv_bound(params.g, v_max) if v_max > 0.0 else math.inf),
     )
 
 
-def _divergence_monitor(diagram, loop, max_tilt, max_steps):
+def _divergence_monitor(diagram, loop, max_tilt, max_steps, compiled):
     """Simulator monitor of simulate_energy_flow's guards (see there)."""
     max_tilt = math.pi / 2 if max_tilt is None else max_tilt
     theta_index = state_index("theta")
-    desired_attitude = loop.GetOutputPort("desired_attitude")
+    if compiled:
+        theta_d_index = len(PLANAR_STATE_NAMES) + 1 + COMPILED_OUTPUTS.index("desired_attitude")
+        output = loop.get_output_port()
+
+        def desired_theta(loop_context):
+            return output.Eval(loop_context)[theta_d_index]
+    else:
+        desired_attitude = loop.GetOutputPort("desired_attitude")
+
+        def desired_theta(loop_context):
+            return desired_attitude.Eval(loop_context)[0]
     steps = [0]
 
     def monitor(root_context):
@@ -825,7 +882,7 @@ def _divergence_monitor(diagram, loop, max_tilt, max_steps):
             reason = "non-finite state"
         elif abs(x[theta_index]) >= max_tilt:
             reason = f"|theta| reached {max_tilt:.4g} rad"
-        elif abs(desired_attitude.Eval(loop_context)[0]) >= math.pi / 2:
+        elif abs(desired_theta(loop_context)) >= math.pi / 2:
             reason = "|theta_d| reached pi/2 (g + a_y <= 0: outside the controller's validity)"
         elif max_steps is not None and steps[0] > max_steps:
             reason = f"more than {max_steps} integrator steps (stalled)"

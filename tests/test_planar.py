@@ -18,12 +18,14 @@ from pydrake.symbolic import Expression
 from pydrake.systems.primitives import Linearize
 
 from aerial_manip.planar import (
+    COMPILED_OUTPUTS,
     PLANAR_STATE_NAMES,
     PlanarArmController,
     PlanarControllerParams,
     PlanarHelicopterArm,
     PlanarHelicopterController,
     PlanarParams,
+    compile_planar_loop,
     hover_lift_force,
     kv_bound,
     make_planar_diagram,
@@ -672,3 +674,29 @@ def test_helicopter_controller_hand_computed_point():
     np.testing.assert_allclose(
         heli.GetOutputPort("torque").Eval(context),
         [p.I_h_zz * c.k_omega * c.k_theta * theta_d], rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("arm_mode", ["point_down", "hold"])
+def test_compiled_loop_is_the_diagram(arm_mode):
+    """compile_planar_loop (one C++ SymbolicVectorSystem) against the diagram of Python
+    systems: the same derivatives and outputs at random states, and the same 5 s run."""
+    controller = PlanarControllerParams(k_v=7.6, arm_mode=arm_mode)
+    diagram = make_planar_diagram(PARAMS, controller)
+    compiled = compile_planar_loop(PARAMS, controller)
+    d_context, c_context = diagram.CreateDefaultContext(), compiled.CreateDefaultContext()
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        x = np.r_[rng.normal(0.0, 0.3, 7), rng.normal()]
+        d_context.SetContinuousState(x)
+        c_context.SetContinuousState(x)
+        np.testing.assert_allclose(compiled.EvalTimeDerivatives(c_context).CopyToVector(),
+                                   diagram.EvalTimeDerivatives(d_context).CopyToVector(),
+                                   rtol=1e-12, atol=1e-12)
+        y = compiled.get_output_port().Eval(c_context)
+        for k, name in enumerate(COMPILED_OUTPUTS):
+            np.testing.assert_allclose(y[8 + k], diagram.GetOutputPort(name).Eval(d_context)[0],
+                                       rtol=1e-12, atol=1e-12)
+    x0 = [0.0, 0.0, 0.2, -0.2, 1.0, 0.0, 0.0]
+    runs = [simulate_energy_flow(PARAMS, controller, x0, 5.0, compiled=flag) for flag in (True, False)]
+    for field in ("states", "interaction_force", "power", "energy"):
+        np.testing.assert_allclose(getattr(runs[0], field), getattr(runs[1], field), rtol=0, atol=1e-9)

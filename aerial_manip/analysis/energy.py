@@ -85,8 +85,10 @@ with "point_down" arm, v_x(0) = v_max, T = 20 s; ``format_energy_table``)
   1 m/s reaches |theta_d| = pi/2 at 0.54 s and is reported as diverged
   (unguarded, that run stalls the integrator).
 
-Runtime: the default study takes ~12 s serial on one core (12 runs of
-~1 s plus ~30 linearisations for the stability limit).
+Runtime: the default study takes ~3.4 s serial on one core (12 runs of
+the compiled loop, compile_planar_loop, ~0.2 s each, plus ~30
+linearisations for the stability limit); the diagram of Python systems
+took ~12 s.
 """
 
 from __future__ import annotations

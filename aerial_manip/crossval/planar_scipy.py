@@ -77,6 +77,7 @@ from ..planar import (
     PLANAR_STATE_NAMES,
     PlanarControllerParams,
     PlanarParams,
+    compile_planar_loop,
     kv_bound,
     make_planar_diagram,
 )
@@ -250,19 +251,10 @@ def simulate_scipy(params, controller_params, x0, t_eval, *,
 
 def compiled_planar_system(params: PlanarParams,
                            controller_params: PlanarControllerParams):
-    """``make_planar_diagram``'s closed loop as one Drake
-    ``SymbolicVectorSystem``: the diagram's symbolic derivatives (8 states,
-    CROSSVAL_STATE_NAMES) are evaluated in C++, with no Python callback per
-    evaluation. Same equations, ~10x faster to simulate."""
-    from pydrake.symbolic import Expression, MakeVectorContinuousVariable
-    from pydrake.systems.primitives import SymbolicVectorSystem
-
-    symbolic = make_planar_diagram(params, controller_params).ToSymbolic()
-    context = symbolic.CreateDefaultContext()
-    x = MakeVectorContinuousVariable(len(CROSSVAL_STATE_NAMES), "x")
-    context.SetContinuousState([Expression(v) for v in x])
-    dynamics = symbolic.EvalTimeDerivatives(context).CopyToVector()
-    return SymbolicVectorSystem(state=x, dynamics=dynamics)
+    """``make_planar_diagram``'s closed loop as one Drake ``SymbolicVectorSystem``
+    (planar.compile_planar_loop; 8 states, CROSSVAL_STATE_NAMES), evaluated in C++
+    with no Python callback per evaluation. Same equations, ~10x faster."""
+    return compile_planar_loop(params, controller_params)
 
 
 def _drake_runner(system, x0, t_eval, *, scheme: str, accuracy: float
