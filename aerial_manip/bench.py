@@ -48,6 +48,13 @@ def run_bench(*, quick: bool = False, repeat: int = 3, out=None) -> dict:
     hover_rtf = _stats([hover_s / t for t in times])
     times, (linear, _) = _timed(lambda: linearize_hover(hover, trim), repeat)
     linearize = _stats([1e3 * t for t in times])
+    # The same with the arm under the impedance controller and C (coupling "full").
+    full = make_hover_diagram(Scenario(coupling="full"))
+    full_trim = trim_hover(full)
+    times, _ = _timed(lambda: simulate_hover(full, full_trim.context, hover_s), repeat)
+    hover_rtf_full = _stats([hover_s / t for t in times])
+    times, _ = _timed(lambda: linearize_hover(full, full_trim), repeat)
+    linearize_full = _stats([1e3 * t for t in times])
     points = 20 if quick else 200
     values = np.linspace(0.2, 8.0, points)
     times, _ = _timed(lambda: kv_eigenvalues(Scenario(), values), repeat)
@@ -88,6 +95,7 @@ def run_bench(*, quick: bool = False, repeat: int = 3, out=None) -> dict:
         date=time.strftime("%Y-%m-%d"), quick=quick, repeat=repeat,
         hover_rtf=hover_rtf, hover_seconds=hover_s,
         linearize_ms=linearize, linearize_states=int(linear.A().shape[0]),
+        hover_rtf_coupling_full=hover_rtf_full, linearize_ms_coupling_full=linearize_full,
         kv_sweep_s=dict(points=points, serial=kv_serial, process_pool=kv_pool,
                         speedup=kv_serial["median"] / kv_pool["median"] if kv_pool["median"] > 0 else None),
         mission_rtf=_stats(rtfs), mission_wall_s=_stats(wall),
@@ -105,6 +113,8 @@ def run_bench(*, quick: bool = False, repeat: int = 3, out=None) -> dict:
 def format_bench(result: dict) -> str:
     rows = [("hover_rtf (10 s hover, continuous)", result["hover_rtf"], "≥ 50"),
             ("linearize_ms (%d states)" % result["linearize_states"], result["linearize_ms"], "≤ 10"),
+            ("hover_rtf, coupling full (impedance + C)", result["hover_rtf_coupling_full"], ""),
+            ("linearize_ms, coupling full", result["linearize_ms_coupling_full"], ""),
             ("kv_sweep_s serial (%d points)" % result["kv_sweep_s"]["points"], result["kv_sweep_s"]["serial"], "≤ 5"),
             ("kv_sweep_s process pool", result["kv_sweep_s"]["process_pool"], ""),
             ("mission_rtf (sampled, realistic sensors)", result["mission_rtf"], "≥ 10")]

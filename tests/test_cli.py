@@ -78,7 +78,7 @@ def test_bench_quick_writes_every_key(tmp_path):
     bench = json.loads((tmp_path / "bench.json").read_text())
     for key in ("hover_rtf", "mission_rtf", "linearize_ms", "kv_sweep_s", "peak_rss_mb", "versions", "cpu_count"):
         assert key in bench, key
-    for key in ("hover_rtf", "mission_rtf", "linearize_ms"):
+    for key in ("hover_rtf", "mission_rtf", "linearize_ms", "hover_rtf_coupling_full", "linearize_ms_coupling_full"):
         assert {"min", "median"} <= set(bench[key]) and bench[key]["min"] > 0
     assert {"serial", "process_pool", "speedup"} <= set(bench["kv_sweep_s"])
     assert bench["versions"]["drake"]
