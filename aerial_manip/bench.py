@@ -29,32 +29,34 @@ def _timed(fn, repeat: int):
     return times, result
 
 
+def _hover_figures(scenario, hover_s: float, repeat: int):
+    """(real-time factor stats, Linearize ms stats, the linearisation) of the trimmed
+    hover closed loop of ``scenario``."""
+    from .hover import linearize_hover, make_hover_diagram, simulate_hover, trim_hover
+
+    hover = make_hover_diagram(scenario)
+    trim = trim_hover(hover)
+    times, _ = _timed(lambda: simulate_hover(hover, trim.context, hover_s), repeat)
+    rtf = _stats([hover_s / t for t in times])
+    times, (linear, _) = _timed(lambda: linearize_hover(hover, trim), repeat)
+    return rtf, _stats([1e3 * t for t in times]), linear
+
+
 def run_bench(*, quick: bool = False, repeat: int = 3, out=None) -> dict:
     """Measures the hover, the linearisation, the k_v sweep and the mission."""
     from importlib.metadata import version
 
     from .analysis.parallel import make_executor
     from .analysis.sweeps import kv_eigenvalues
-    from .config import Scenario
-    from .hover import linearize_hover, make_hover_diagram, simulate_hover, trim_hover
+    from .config import ConfigError, Scenario
     from .mission import MissionScenario, make_mission_diagram, simulate_mission
 
     if repeat < 3:
-        raise ValueError(f"--repeat: a min and a median need at least 3 runs, got {repeat}")
+        raise ConfigError(f"--repeat: a min and a median need at least 3 runs, got {repeat}")
     hover_s = 2.0 if quick else 10.0
-    hover = make_hover_diagram(Scenario())
-    trim = trim_hover(hover)
-    times, _ = _timed(lambda: simulate_hover(hover, trim.context, hover_s), repeat)
-    hover_rtf = _stats([hover_s / t for t in times])
-    times, (linear, _) = _timed(lambda: linearize_hover(hover, trim), repeat)
-    linearize = _stats([1e3 * t for t in times])
+    hover_rtf, linearize, linear = _hover_figures(Scenario(), hover_s, repeat)
     # The same with the arm under the impedance controller and C (coupling "full").
-    full = make_hover_diagram(Scenario(coupling="full"))
-    full_trim = trim_hover(full)
-    times, _ = _timed(lambda: simulate_hover(full, full_trim.context, hover_s), repeat)
-    hover_rtf_full = _stats([hover_s / t for t in times])
-    times, _ = _timed(lambda: linearize_hover(full, full_trim), repeat)
-    linearize_full = _stats([1e3 * t for t in times])
+    hover_rtf_full, linearize_full, _ = _hover_figures(Scenario(coupling="full"), hover_s, repeat)
     points = 20 if quick else 200
     values = np.linspace(0.2, 8.0, points)
     times, _ = _timed(lambda: kv_eigenvalues(Scenario(), values), repeat)

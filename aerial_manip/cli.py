@@ -288,8 +288,6 @@ def _cmd_mission(args: argparse.Namespace) -> int:
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench import format_bench, run_bench
-    if args.repeat < 3:
-        raise ConfigError(f"--repeat: a min and a median need at least 3 runs, got {args.repeat}")
     out = Path(args.out) if args.out else _default_out("bench")
     result = run_bench(quick=args.quick, repeat=args.repeat, out=out)
     print(format_bench(result))

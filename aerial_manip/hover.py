@@ -20,8 +20,9 @@ from .config import RotorConfig, Scenario
 from .control.arm import JointHoldController
 from .control.helicopter import (AttitudeController, Compensator, HelicopterModel, PositionController,
                                  YawController)
+from .control.nominal import NominalModel
 from .diagrams import add_ft_sensor
-from .plant import AerialManipulator, add_aerial_manipulator, make_nominal_plant
+from .plant import AerialManipulator, add_aerial_manipulator
 from .rotor import RotorDynamics, rotor_layout
 
 
@@ -531,16 +532,15 @@ def step_metrics(time_s, position, target, *, band: float = 0.02) -> dict:
 def cog_distances(hover: HoverDiagram, run: HoverRun):
     """(signed distance to the plane P, horizontal distance to the yaw axis), m, of the
     arm's CoG (links, gripper, payload) at every logged sample of ``run``."""
-    am = make_nominal_plant(hover.scenario)
-    plant = am.plant
-    context = plant.CreateDefaultContext()
+    # The controllers' model: its plant is parsed once per scenario.
+    nominal = NominalModel(hover.scenario)
+    plant, context, am = nominal.plant, nominal.context, nominal.handles
     config = hover.scenario.impedance
     n_H = np.asarray(config.plane_normal_H, float) / np.linalg.norm(config.plane_normal_H)
     p_H = np.asarray(config.plane_point_H_m, float)
     plane, axis = [], []
     for fuselage, arm in zip(run.fuselage_state, run.arm_state):
-        plant.SetPositions(context, am.airframe, fuselage[:6])
-        plant.SetPositions(context, am.arm, arm[:7])
+        nominal.set_state(fuselage, arm)
         r = plant.CalcCenterOfMassPositionInWorld(context, am.arm_and_gripper_instances())
         X_WH = plant.EvalBodyPoseInWorld(context, am.fuselage)
         plane.append(float((X_WH.rotation() @ n_H) @ (r - X_WH @ p_H)))

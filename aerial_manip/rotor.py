@@ -80,6 +80,11 @@ def rotation_WH(rpy):
                      [-sp, cp * sr, cp * cr]])
 
 
+def wrap_angle(angle):
+    """``angle`` wrapped to (-π, π], rad, for any scalar type."""
+    return np.arctan2(np.sin(angle), np.cos(angle))
+
+
 def cross3(a, b):
     """a × b for 3-vectors of any scalar type (float, AutoDiffXd, Expression)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])

@@ -15,6 +15,7 @@ from aerial_manip.crossval.mujoco_compare import (  # noqa: E402
     mujoco_crossval)
 from aerial_manip.crossval.mujoco_model import make_mujoco_model, mjcf_from_plant  # noqa: E402
 from aerial_manip.plant import make_nominal_plant  # noqa: E402
+from aerial_manip.rotor import rotation_WH  # noqa: E402
 
 from conftest import scenario_for  # noqa: E402
 
@@ -179,7 +180,7 @@ def test_hover_law_system_holds_the_law_of_the_state_it_drives(time_step_s):
         np.testing.assert_allclose(arm, law.arm(x[6:13], x[19:26]), rtol=1e-14, atol=1e-12)
         if t_helicopter:
             wrench = controller.GetOutputPort("generalized_force").Eval(controller_context)[:6]
-            R_WH = mujoco_compare._R_WH(x[0:3])
+            R_WH = rotation_WH(x[0:3])
             np.testing.assert_allclose(wrench, law.helicopter(x[3:6], R_WH, x[16:19], x[13:16]),
                                        rtol=1e-14, atol=1e-10)
 

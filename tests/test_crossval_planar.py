@@ -16,7 +16,6 @@ from pydrake.systems.analysis import (
 from aerial_manip.crossval.planar_scipy import (
     CROSSVAL_STATE_NAMES,
     SCIPY_METHODS,
-    compiled_planar_system,
     crossval_initial_state,
     crossval_scenario,
     paper_accelerations,
@@ -28,6 +27,7 @@ from aerial_manip.crossval.planar_scipy import (
 from aerial_manip.planar import (
     PlanarControllerParams,
     PlanarHelicopterArm,
+    compile_planar_loop,
     hover_lift_force,
     make_planar_diagram,
 )
@@ -118,7 +118,7 @@ def test_trajectories_agree_to_1e_8(name):
 
 def test_compiled_system_follows_the_diagram():
     x0 = crossval_initial_state()
-    system = compiled_planar_system(PARAMS, CONTROLLER)
+    system = compile_planar_loop(PARAMS, CONTROLLER)
     context = system.CreateDefaultContext()
     diagram = make_planar_diagram(PARAMS, CONTROLLER)
     diagram_context = diagram.CreateDefaultContext()

@@ -16,7 +16,7 @@ from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..config import HelicopterControlConfig, Scenario
-from ..rotor import FUSELAGE_STATE_SIZE, cross3, rotation_WH
+from ..rotor import FUSELAGE_STATE_SIZE, cross3, rotation_WH, wrap_angle
 from .nominal import NUMERIC_SCALARS, NominalModel
 
 
@@ -298,7 +298,7 @@ def YawController_(T):
             _, u = body_rates(s, T)
             yaw_error = self._target_port.Eval(context)[0] - s[2]
             # Wrap the error to (-π, π] so a target across ±π turns the short way.
-            yaw_error = np.arctan2(np.sin(yaw_error), np.cos(yaw_error))
+            yaw_error = wrap_angle(yaw_error)
             rpy_dot_d = [0.0 * s[0], 0.0 * s[0], self._gains.k_yaw_1_s * yaw_error]
             r_d = euler_rates_to_body_rates(s[0:3], rpy_dot_d)[2]
             r_dot_d = self._gains.k_yaw_rate_1_s * (r_d - u[2])

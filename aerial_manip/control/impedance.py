@@ -53,7 +53,7 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..config import ConfigError, ImpedanceConfig, ProtectionWallConfig, Scenario  # noqa: F401 (re-export)
-from ..rotor import FUSELAGE_STATE_SIZE, cross3, rotation_WH
+from ..rotor import FUSELAGE_STATE_SIZE, cross3, rotation_WH, wrap_angle
 from .nominal import NUMERIC_SCALARS, NominalModel
 
 # ee_target layout: [p_WEd (3, m), rpy_WEd (3, rad), v_WEd_W (3, m/s), w_WEd_W (3, rad/s)].
@@ -239,7 +239,7 @@ def CartesianImpedanceController_(T):
             limit = cfg.yaw_rate_limit_rad_s
             rate = min(max(rate, T(-limit)), T(limit))
             lead = context.get_continuous_state_vector()[0] - terms["yaw"]
-            lead = np.arctan2(np.sin(lead), np.cos(lead))
+            lead = wrap_angle(lead)
             if (lead > cfg.yaw_offset_limit_rad and rate > 0) or (
                     lead < -cfg.yaw_offset_limit_rad and rate < 0):
                 rate = 0.0 * rate
@@ -342,7 +342,7 @@ def CartesianImpedanceController_(T):
                 # With the CoG on the axis, yawing does not move the CoG, and without
                 # it that self-motion is neutral (λ ≈ 4e-6: no isolated equilibrium).
                 home = context.get_numeric_parameter(self._yaw_home_index)[0]
-                heading = np.arctan2(np.sin(s[2] - home), np.cos(s[2] - home))
+                heading = wrap_angle(s[2] - home)
                 tau_home = -cfg.yaw_home_stiffness_N_m_rad * heading
                 tau_cog_8 = J_4_8.T @ f_cog + np.concatenate([[tau_home], joint_damping])
                 J_8_pinv = _damped_pinv(J_8, cfg.pinv_damping)

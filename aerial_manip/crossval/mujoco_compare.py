@@ -20,7 +20,6 @@ import math
 import time
 
 import numpy as np
-from pydrake.math import RollPitchYaw
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
@@ -28,7 +27,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from ..config import Scenario
 from ..plant import make_nominal_plant
-from ..rotor import cross3
+from ..rotor import cross3, rotation_WH
 from .mujoco_model import MujocoAerialManipulator, make_mujoco_model
 
 # Drake integrator names (ResetIntegratorFromFlags) without error control.
@@ -49,10 +48,6 @@ def _rotation_angle(R_a, R_b) -> float:
     # atan2(sin, cos) keeps the precision that acos(cos) loses near 0.
     s = 0.5 * math.sqrt((R[2, 1] - R[1, 2]) ** 2 + (R[0, 2] - R[2, 0]) ** 2 + (R[1, 0] - R[0, 1]) ** 2)
     return float(math.atan2(s, 0.5 * (np.trace(R) - 1.0)))
-
-
-def _R_WH(rpy) -> np.ndarray:
-    return RollPitchYaw(rpy).ToRotationMatrix().matrix()
 
 
 def _flying(scenario) -> Scenario:
@@ -243,8 +238,8 @@ def compare_open_loop(scenario: Scenario | None = None, duration_s: float = 5.0,
     arm = np.array([joint.position_start() for joint in am.arm_joints])
     lower = np.array([joint.position_lower_limits()[0] for joint in am.arm_joints])
     upper = np.array([joint.position_upper_limits()[0] for joint in am.arm_joints])
-    R_drake = [_R_WH(q[rpy]) for q in q_drake]
-    R_mujoco = [_R_WH(q[rpy]) for q in q_mujoco]
+    R_drake = [rotation_WH(q[rpy]) for q in q_drake]
+    R_mujoco = [rotation_WH(q[rpy]) for q in q_mujoco]
     return dict(
         duration_s=float(duration_s), dt_s=float(dt), mujoco_step_s=float(model.opt.timestep),
         drake_accuracy=float(drake_accuracy), drake_steps=float(drake_steps),
@@ -460,7 +455,7 @@ class HoverLawSystem(LeafSystem):
         x = self._state_port.Eval(context)
         # The RPY floating joint's v is [w_WH_W, v_WHo_W], so its generalized force is
         # the [torque about Ho; force] in W.
-        self._tau[self._wrench] = self._law.helicopter(x[self._p], _R_WH(x[self._rpy]), x[self._v],
+        self._tau[self._wrench] = self._law.helicopter(x[self._p], rotation_WH(x[self._rpy]), x[self._v],
                                                        x[self._w])
         discrete_state.get_mutable_vector(self._force_index).SetFromVector(self._tau)
 
@@ -550,7 +545,7 @@ def _difference(am, q_a, q_b) -> dict:
     q_a, q_b = np.atleast_2d(q_a), np.atleast_2d(q_b)
     p = slice(f + 3, f + 6)
     return dict(position_m=float(np.max(np.linalg.norm(q_a[:, p] - q_b[:, p], axis=1))),
-                rotation_rad=max(_rotation_angle(_R_WH(a[f:f + 3]), _R_WH(b[f:f + 3]))
+                rotation_rad=max(_rotation_angle(rotation_WH(a[f:f + 3]), rotation_WH(b[f:f + 3]))
                                  for a, b in zip(q_a, q_b)),
                 arm_rad=float(np.max(np.abs(q_a[:, arm] - q_b[:, arm]))))
 

@@ -49,7 +49,7 @@ aerial_manip.crossval.planar_scipy`` prints them all):
   control with exponent 1/4 (SciPy: RMS of err / (atol + rtol |y|),
   exponent 1/5), ~1.6x SciPy's evaluations for a smaller error.
 * The same closed loop compiled to one ``SymbolicVectorSystem``
-  (compiled_planar_system: the diagram's ``ToSymbolic`` derivatives,
+  (planar.compile_planar_loop: the diagram's ``ToSymbolic`` derivatives,
   evaluated in C++) follows the diagram to ~1e-14 and runs 10x faster
   than it: 0.24x SciPy RK45's wall time at both tolerances, 0.6x DOP853's
   at 1e-10.
@@ -85,7 +85,6 @@ from ..planar import (
 __all__ = [
     "CROSSVAL_STATE_NAMES",
     "arm_control",
-    "compiled_planar_system",
     "crossval_initial_state",
     "crossval_scenario",
     "helicopter_control",
@@ -249,14 +248,6 @@ def simulate_scipy(params, controller_params, x0, t_eval, *,
     return sol.y.T, int(sol.nfev)
 
 
-def compiled_planar_system(params: PlanarParams,
-                           controller_params: PlanarControllerParams):
-    """``make_planar_diagram``'s closed loop as one Drake ``SymbolicVectorSystem``
-    (planar.compile_planar_loop; 8 states, CROSSVAL_STATE_NAMES), evaluated in C++
-    with no Python callback per evaluation. Same equations, ~10x faster."""
-    return compile_planar_loop(params, controller_params)
-
-
 def _drake_runner(system, x0, t_eval, *, scheme: str, accuracy: float
                   ) -> Callable[[], tuple[np.ndarray, int]]:
     """A function that simulates ``system`` from ``x0`` and returns (states
@@ -296,11 +287,11 @@ def _drake_runner(system, x0, t_eval, *, scheme: str, accuracy: float
 def simulate_drake(params, controller_params, x0, t_eval, *,
                    scheme: str = DRAKE_SCHEME, accuracy: float = 1e-10,
                    compiled: bool = False):
-    """``make_planar_diagram`` (or, if ``compiled``, compiled_planar_system)
+    """``make_planar_diagram`` (or, if ``compiled``, planar.compile_planar_loop)
     simulated from ``x0`` (8: plant state, H) with ``scheme`` at target
     ``accuracy``; returns (states at ``t_eval`` (len(t_eval), 8), number
     of derivative evaluations)."""
-    build = compiled_planar_system if compiled else make_planar_diagram
+    build = compile_planar_loop if compiled else make_planar_diagram
     return _drake_runner(build(params, controller_params), x0, t_eval,
                          scheme=scheme, accuracy=accuracy)()
 
@@ -338,7 +329,7 @@ def planar_crossval(quick: bool = False, repeat: int = 3) -> dict:
       ``drake_tight_max_err``, ``scipy_tight_max_err``: each against the
       reference (DOP853 at ``reference_tolerance``).
     * ``timing`` {"1e-06": {...}, "1e-10": {...}}, per tolerance: for
-      ``drake`` (the diagram), ``symbolic`` (compiled_planar_system) and
+      ``drake`` (the diagram), ``symbolic`` (compile_planar_loop) and
       each SciPy method (``rk45``, ``dop853``): ``<name>_s_min``,
       ``<name>_s_median`` (s), ``<name>_nfev``, ``<name>_max_err``
       (against the reference); the min-time ratios ``drake_over_scipy``
@@ -366,7 +357,7 @@ def planar_crossval(quick: bool = False, repeat: int = 3) -> dict:
     diagram = make_planar_diagram(params, controller)
     build_s = time.perf_counter() - start
     start = time.perf_counter()
-    compiled = compiled_planar_system(params, controller)
+    compiled = compile_planar_loop(params, controller)
     symbolic_build_s = time.perf_counter() - start
 
     reference, _ = simulate_scipy(params, controller, x0, t_eval,
