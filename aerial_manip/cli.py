@@ -160,8 +160,7 @@ def _cmd_analyze_eigen(args: argparse.Namespace) -> int:
     scenario.disturbance.enabled = False  # eigenvalues of the undisturbed hover
     out = Path(args.out) if args.out else _default_out("eigen")
     airframes = [args.airframe] if args.airframe else ["main_tail", "flettner"]
-    couplings = [args.coupling] if args.coupling else ["none", "independent", "kinematic", "kinematic_yaw",
-                                                       "dynamic", "full"]
+    couplings = [args.coupling] if args.coupling else list(COUPLINGS)
     with _executor_scope(args) as executor:
         result = eigen_study(scenario, airframes=airframes, couplings=couplings, executor=executor)
     out.mkdir(parents=True, exist_ok=True)

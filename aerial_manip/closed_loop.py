@@ -135,6 +135,7 @@ def add_helicopter(builder: DiagramBuilder, am: AerialManipulator, scenario: Sce
         builder.Connect(ft_wrench, compensator.GetInputPort("ft_wrench"))
         for system in (attitude, yaw):
             builder.Connect(compensator.GetOutputPort("compensation_torque"), system.GetInputPort("compensation_torque"))
+        builder.Connect(compensator.GetOutputPort("interaction_force"), position.GetInputPort("interaction_force"))
     add_applied_forces(builder, am, [rotor.GetOutputPort("spatial_force"), *extra_forces])
     return HelicopterSystems(rotor=rotor, position=position, attitude=attitude, yaw=yaw, compensator=compensator,
                              model=model)

@@ -26,9 +26,10 @@ AIRFRAMES = ("main_tail", "flettner")
 DECOUPLINGS = ("none", "D", "D_tilde")
 IMPEDANCE_MODES = ("plane", "yaw_axis")
 COG_FORCE_POINTS = ("elbow", "cog")
+TARGET_FRAMES = ("world", "base")
 # How helicopter and arm controllers are coupled (DESIGN.md): "none" holds the arm in
 # joint space; the others run the Cartesian impedance controller of sec. III.
-COUPLINGS = ("none", "independent", "kinematic", "kinematic_yaw", "dynamic", "full")
+COUPLINGS = ("none", "independent", "kinematic", "kinematic_yaw", "dynamic", "full", "full_yaw")
 
 
 class ConfigError(ValueError):
@@ -378,6 +379,12 @@ class HelicopterControlConfig:
         if self.decoupling not in DECOUPLINGS:
             fail(f"{path}.decoupling",
                   f"unknown decoupling {self.decoupling!r}; allowed: {', '.join(DECOUPLINGS)}")
+        if self.decoupling == "D_tilde" and self.compensator:
+            # D̃ already holds the arm's reaction (the whole system's inverse dynamics); C
+            # would subtract the arm's torque a second time.
+            fail(f"{path}.compensator", "cannot be combined with decoupling D_tilde: D̃ is the whole "
+                 "system's inverse dynamics and already counts the arm's torque that C would subtract again; "
+                 "use decoupling D with the compensator, or D_tilde without it")
 
 
 @dataclass
@@ -514,12 +521,19 @@ class ImpedanceConfig:
     # Mode "yaw_axis": anti-windup, yaw_target stops moving away from the measured yaw
     # beyond this lead, rad.
     yaw_offset_limit_rad: float = 0.2
+    # Frame of the ``ee_target`` input: "world" (W: a world-fixed target, the arm
+    # compensates the helicopter's motion through the measured fuselage state) or "base"
+    # (m: the target relative to the arm base, as visual tracking gives it, paper sec.
+    # III; the measured fuselage position then cancels out of the tracking error).
+    target_frame: str = "world"
     # The protection wall.
     wall: ProtectionWallConfig = field(default_factory=ProtectionWallConfig)
 
     def validate(self, path: str = "impedance") -> "ImpedanceConfig":
         if self.mode not in IMPEDANCE_MODES:
             fail(f"{path}.mode", f"unknown mode {self.mode!r}; allowed: {', '.join(IMPEDANCE_MODES)}")
+        if self.target_frame not in TARGET_FRAMES:
+            fail(f"{path}.target_frame", f"unknown frame {self.target_frame!r}; allowed: {', '.join(TARGET_FRAMES)}")
         if self.cog_force_point not in COG_FORCE_POINTS:
             fail(f"{path}.cog_force_point", f"unknown point {self.cog_force_point!r}; "
                   f"allowed: {', '.join(COG_FORCE_POINTS)}")
@@ -591,7 +605,8 @@ class Scenario:
     # Coupling mode, one of COUPLINGS. Except "none", it also decides the null-space CoG
     # control (impedance.mode, CoG on/off) and the compensator (helicopter_control.compensator):
     # independent: no CoG control, no C; kinematic: CoG plane; kinematic_yaw: CoG to the
-    # yaw axis (8 DoF); dynamic: C only; full: CoG plane + C.
+    # yaw axis (8 DoF); dynamic: C only; full: CoG plane + C; full_yaw: CoG to the yaw
+    # axis (8 DoF) + C.
     coupling: str = "none"
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     # Standard gravity, m/s² (ISO 80000-3).
@@ -628,8 +643,8 @@ def coupled(scenario: Scenario) -> Scenario:
     mode = result.coupling
     if mode == "none":
         return result.validate()
-    result.helicopter_control.compensator = mode in ("dynamic", "full")
-    result.impedance.mode = "yaw_axis" if mode == "kinematic_yaw" else "plane"
+    result.helicopter_control.compensator = mode in ("dynamic", "full", "full_yaw")
+    result.impedance.mode = "yaw_axis" if mode in ("kinematic_yaw", "full_yaw") else "plane"
     if mode in ("independent", "dynamic"):
         result.impedance.cog_stiffness_N_m = 0.0
         result.impedance.cog_damping_N_s_m = 0.0

@@ -104,3 +104,35 @@ def horizontal_offset_from_axis(r_W, p_WH):
     d = (r_W - p_WH) * np.array([1.0, 1.0, 0.0])
     d2 = d[0] * d[0] + d[1] * d[1]
     return d, (np.sqrt(d2) if d2 > 0 else d2 * 0.0)
+
+
+def so3_exp(phi) -> np.ndarray:
+    """The rotation matrix exp([φ×]) of the rotation vector φ (rad), float."""
+    phi = np.asarray(phi, float)
+    angle = float(np.sqrt(phi @ phi))
+    K = skew(phi)
+    if angle < 1e-8:
+        return np.eye(3) + K + 0.5 * K @ K
+    return np.eye(3) + (np.sin(angle) / angle) * K + ((1.0 - np.cos(angle)) / angle ** 2) * K @ K
+
+
+def so3_log(R) -> np.ndarray:
+    """The rotation vector φ (rad) with exp([φ×]) = R, |φ| ≤ π, float."""
+    R = np.asarray(R, float)
+    cos_angle = np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)
+    angle = float(np.arccos(cos_angle))
+    vee = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if angle < 1e-6:
+        return vee
+    if np.pi - angle < 1e-6:  # near π: the axis from the symmetric part
+        axis = np.sqrt(np.maximum(np.diag(R) + 1.0, 0.0) / 2.0)
+        axis *= np.where(np.sign(vee) == 0, 1.0, np.sign(vee))
+        return angle * axis / np.linalg.norm(axis)
+    return angle / np.sin(angle) * vee
+
+
+def euler_rate_matrix(rpy) -> np.ndarray:
+    """E(rpy) with body rates u = E rpy_dot (the matrix of euler_rates_to_body_rates), float."""
+    sr, cr = np.sin(rpy[0]), np.cos(rpy[0])
+    sp, cp = np.sin(rpy[1]), np.cos(rpy[1])
+    return np.array([[1.0, 0.0, -sp], [0.0, cr, sr * cp], [0.0, -sr, cr * cp]])

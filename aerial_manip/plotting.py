@@ -114,42 +114,57 @@ def plot_robustness(summary: dict, out: Path) -> Path:
     return _save(fig, Path(out))
 
 
-def _shade_phases(ax, phases):
-    for i, phase in enumerate(phases):
-        if phase["name"] in ("grasp", "pull", "abort"):
-            color = {"grasp": "C2", "pull": "C3", "abort": "k"}[phase["name"]]
-            ax.axvspan(phase["t_start"], phase["t_end"], color=color, alpha=0.08)
-            ax.text(phase["t_start"], 1.0, phase["name"], transform=ax.get_xaxis_transform(), fontsize=8,
-                    va="top", color=color)
+_PHASE_COLORS = {"navigate": "0.85", "tracking_on": "C9", "approach": "C0", "hover_close": "C8", "grasp": "C2",
+                 "pull": "C3", "retreat": "C4", "done": "0.6", "abort": "k"}
 
 
-def plot_mission(logs, p_mE, p_mCoG, phases, out: Path) -> list[Path]:
-    """The paper's Figs. 6–10 for a simulated mission (shaded: grasp, pull)."""
+def _shade_phases(ax, phases, wall_contacts=()):
+    """Every phase shaded and named; wall contact marked (hatched band, red)."""
+    for phase in phases:
+        color = _PHASE_COLORS.get(phase["name"], "0.5")
+        ax.axvspan(phase["t_start"], phase["t_end"], color=color, alpha=0.07, lw=0)
+        ax.text(phase["t_start"], 1.0, phase["name"], transform=ax.get_xaxis_transform(), fontsize=7, va="top",
+                rotation=90, color=color)
+    for i, (start, end) in enumerate(wall_contacts):
+        ax.axvspan(start, max(end, start + 0.01), facecolor="none", edgecolor="r", hatch="///", lw=0.5,
+                   label="wall contact" if i == 0 else None)
+
+
+def plot_mission(logs, p_mE, p_mCoG, summary: dict, out: Path) -> list[Path]:
+    """The paper's Figs. 6–10 for a simulated mission, phases shaded, wall contact marked.
+
+    Figs. 6–9 show the truth (the plant's states); Fig. 10 the filtered fuselage rates (the
+    navigation filter's estimate, as the paper shows), the raw gyro faintly behind."""
     out = Path(out)
     t = logs["time"]
+    phases, contacts = summary["phases"], summary.get("wall_contact_intervals_s", [])
     paths = []
 
-    def figure(name, title, ylabel, series, labels):
-        fig = Figure(figsize=(9, 4))
+    def figure(name, title, ylabel, series, labels, time=t, faint=None):
+        fig = Figure(figsize=(10, 4.2))
         ax = fig.subplots()
-        for values, label in zip(series, labels):
-            ax.plot(t, values, label=label, lw=1)
-        _shade_phases(ax, phases)
+        if faint is not None:
+            for i, values in enumerate(faint):
+                ax.plot(time, values, lw=0.5, alpha=0.25, color=f"C{i}")
+        for i, (values, label) in enumerate(zip(series, labels)):
+            ax.plot(time, values, label=label, lw=1, color=f"C{i}")
+        _shade_phases(ax, phases, contacts)
         ax.set(xlabel="time (s)", ylabel=ylabel, title=title)
-        ax.legend(fontsize=8, ncol=min(len(labels), 7)), ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, ncol=min(len(labels) + 1, 8), loc="lower left"), ax.grid(True, alpha=0.3)
         paths.append(_save(fig, out / name))
 
-    figure("fig6_end_effector.png", "Fig. 6: end-effector position in the manipulator-base frame m",
+    figure("fig6_end_effector.png", "Fig. 6: end-effector position in the manipulator-base frame m (true)",
            "p_mE (m)", p_mE.T, ["x_m", "y_m", "z_m"])
-    figure("fig7_cog.png", "Fig. 7: arm centre of gravity in the manipulator-base frame m",
+    figure("fig7_cog.png", "Fig. 7: arm centre of gravity in the manipulator-base frame m (true)",
            "p_mCoG (m)", p_mCoG.T, ["x_m", "y_m", "z_m"])
-    figure("fig8_joint_torques.png", "Fig. 8: LWR joint torques", "τ (N m)",
-           logs["arm_torque"].T, [f"joint {i}" for i in range(1, 8)])
-    figure("fig9_joint_velocities.png", "Fig. 9: LWR joint velocities", "q̇ (rad/s)",
+    figure("fig8_joint_torques.png", "Fig. 8: LWR joint torques", "τ (N m)", logs["arm_torque"].T,
+           [f"joint {i}" for i in range(1, 8)], time=logs["arm_torque_time"])
+    figure("fig9_joint_velocities.png", "Fig. 9: LWR joint velocities (true)", "q̇ (rad/s)",
            logs["arm_state"][:, 7:].T, [f"joint {i}" for i in range(1, 8)])
-    rates = body_rates_series(logs["fuselage_state"])
-    figure("fig10_angular_rates.png", "Fig. 10: fuselage angular rates in H", "rate (deg/s)",
-           np.degrees(rates).T, ["p (x_H)", "q (y_H)", "r (z_H)"])
+    rates = body_rates_series(logs["fuselage_estimated"])
+    figure("fig10_angular_rates.png", "Fig. 10: fuselage angular rates in H, filtered (navigation filter); "
+           "faint: raw gyro", "rate (deg/s)", np.degrees(rates).T, ["p (x_H)", "q (y_H)", "r (z_H)"],
+           faint=np.degrees(logs["gyro"]).T)
     return paths
 
 

@@ -14,18 +14,19 @@ MODES = [m for m in COUPLINGS if m != "none"]
 @pytest.mark.parametrize("mode", MODES)
 def test_coupling_mode_decides_cog_control_and_compensator(mode):
     scenario = coupled(scenario_for("flettner", coupling=mode))
-    assert scenario.helicopter_control.compensator == (mode in ("dynamic", "full"))
-    assert scenario.impedance.mode == ("yaw_axis" if mode == "kinematic_yaw" else "plane")
-    assert (scenario.impedance.cog_stiffness_N_m > 0) == (mode in ("kinematic", "kinematic_yaw", "full"))
+    assert scenario.helicopter_control.compensator == (mode in ("dynamic", "full", "full_yaw"))
+    assert scenario.impedance.mode == ("yaw_axis" if mode in ("kinematic_yaw", "full_yaw") else "plane")
+    assert (scenario.impedance.cog_stiffness_N_m > 0) == (mode in ("kinematic", "kinematic_yaw", "full", "full_yaw"))
 
 
 @pytest.mark.parametrize("mode", MODES)
 def test_hover_with_impedance_control_trims_and_linearises(mode):
-    airframe = "flettner" if mode == "kinematic_yaw" else "main_tail"
+    yaw_axis = mode in ("kinematic_yaw", "full_yaw")
+    airframe = "flettner" if yaw_axis else "main_tail"
     hover = make_hover_diagram(scenario_for(airframe, coupling=mode))
     assert hover.diagram.HasInputPort("ee_target")
-    assert hover.diagram.HasInputPort("yaw_target") == (mode != "kinematic_yaw")
-    assert hover.diagram.HasSubsystemNamed("helicopter.compensator") == (mode in ("dynamic", "full"))
+    assert hover.diagram.HasInputPort("yaw_target") == (not yaw_axis)
+    assert hover.diagram.HasSubsystemNamed("helicopter.compensator") == (mode in ("dynamic", "full", "full_yaw"))
     trim = trim_hover(hover)
     assert trim.residual <= 1e-9
     linear, names = linearize_hover(hover, trim)
@@ -41,7 +42,7 @@ def test_hover_with_impedance_control_trims_and_linearises(mode):
     else:
         # 8-DoF yaw axis (Flettner): the slowest mode is the yaw joint's weak spring to its
         # home heading (0.5 N m/rad against the yaw admittance): stable, but slow.
-        assert mode == "kinematic_yaw"
+        assert yaw_axis
         assert -0.1 < eigenvalues.real.max() < -0.005
 
 
@@ -62,7 +63,7 @@ def test_end_effector_stays_on_the_world_target_through_the_gust():
 def test_hover_command_runs_every_coupling_mode(tmp_path):
     import json
     for mode in MODES:
-        airframe = "flettner" if mode == "kinematic_yaw" else "main_tail"
+        airframe = "flettner" if mode in ("kinematic_yaw", "full_yaw") else "main_tail"
         out = tmp_path / mode
         assert main(["hover", "--airframe", airframe, "--coupling", mode, "--duration", "1.0",
                      "--out", str(out)]) == 0

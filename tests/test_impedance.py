@@ -108,7 +108,7 @@ def test_ports_state_and_scalar_conversion(mode):
     outputs = {controller.get_output_port(i).get_name(): controller.get_output_port(i).size()
                for i in range(controller.num_output_ports())}
     assert inputs == {"arm_state": 14, "fuselage_state": 12, "ee_target": 12}
-    expected = {"arm_torque": 7, "ee_position_error": 3, "cog_distance": 1}
+    expected = {"arm_torque": 7, "ee_position_error": 3, "cog_distance": 1, "ee_position_m": 3}
     if mode == "yaw_axis":
         expected["yaw_target"] = 1
     assert outputs == expected
@@ -532,3 +532,53 @@ def test_flettner_standard_pose_carries_the_arm_cog_on_the_yaw_axis():
     assert np.hypot(r[0], r[1]) < 3e-3, r
     for joint, q in zip(am.arm_joints, ARM_POSES["flettner"]):
         assert joint.position_lower_limits()[0] + 0.3 < q < joint.position_upper_limits()[0] - 0.3
+
+
+# ------------------------------------------------------------------ targets in the base frame
+
+def _torque(controller, fuselage, arm, target):
+    context = controller.CreateDefaultContext()
+    controller.GetInputPort("fuselage_state").FixValue(context, fuselage)
+    controller.GetInputPort("arm_state").FixValue(context, arm)
+    controller.GetInputPort("ee_target").FixValue(context, target)
+    return (controller.GetOutputPort("arm_torque").Eval(context).copy(),
+            controller.GetOutputPort("ee_position_error").Eval(context).copy(),
+            controller.GetOutputPort("ee_position_m").Eval(context).copy())
+
+
+@pytest.mark.parametrize("airframe", ["main_tail", "flettner"])
+def test_a_base_frame_target_is_the_world_target_placed_with_the_fuselage_state(airframe):
+    """The same target given in m (with its rate relative to m) or in W (placed with the
+    fuselage pose and twist) gives the same torques; in m, the fuselage position does not
+    enter the torques at all (what keeps GPS out of the arm's loop)."""
+    from pydrake.math import RigidTransform, RollPitchYaw
+    scenario = scenario_for(airframe)
+    world = CartesianImpedanceController(scenario, ImpedanceConfig())
+    base = CartesianImpedanceController(scenario, ImpedanceConfig(target_frame="base"))
+    am = make_nominal_plant(scenario)
+    X_Hm = am.plant.CalcRelativeTransform(am.plant.CreateDefaultContext(), am.fuselage.body_frame(), am.frame_m)
+    rng = np.random.default_rng(4)
+    q0 = np.asarray(ARM_POSES[airframe])
+    for _ in range(4):
+        fuselage = np.concatenate([rng.uniform(-0.2, 0.2, 3), rng.uniform(-5, 5, 3), rng.uniform(-0.3, 0.3, 3),
+                                   rng.uniform(-1, 1, 3)])
+        arm = np.concatenate([q0 + rng.uniform(-0.2, 0.2, 7), rng.uniform(-0.3, 0.3, 7)])
+        p_m, rpy_m = rng.uniform(-0.3, 0.3, 3) + [0.3, 0.0, 0.9], rng.uniform(-0.5, 0.5, 3)
+        v_m, w_m = rng.uniform(-0.2, 0.2, 3), rng.uniform(-0.2, 0.2, 3)
+        X_WH = RigidTransform(RollPitchYaw(fuselage[0:3]), fuselage[3:6])
+        X_Wm = X_WH @ X_Hm
+        R_Wm = X_Wm.rotation().matrix()
+        p_W = X_Wm @ p_m
+        w_W = fuselage[6:9]
+        v_W = fuselage[9:12] + np.cross(w_W, p_W - fuselage[3:6]) + R_Wm @ v_m
+        R_W = X_Wm.rotation() @ RollPitchYaw(rpy_m).ToRotationMatrix()
+        target_W = ee_target_vector(p_W, RollPitchYaw(R_W).vector(), v_W, w_W + R_Wm @ w_m)
+        target_m = ee_target_vector(p_m, rpy_m, v_m, w_m)
+        tau_w, error_w, p_mE_w = _torque(world, fuselage, arm, target_W)
+        tau_b, error_b, p_mE_b = _torque(base, fuselage, arm, target_m)
+        np.testing.assert_allclose(tau_b, tau_w, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(error_b, error_w, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(p_mE_b, p_mE_w, atol=1e-14)
+        moved = fuselage.copy()
+        moved[3:6] += rng.uniform(-3, 3, 3)  # another GPS position, the same everything else
+        np.testing.assert_allclose(_torque(base, moved, arm, target_m)[0], tau_b, rtol=1e-12, atol=1e-10)

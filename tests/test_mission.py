@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from pydrake.systems.framework import InputPortIndex
 
 from aerial_manip.cli import main
 from aerial_manip.config import ConfigError, load_scenario
@@ -28,6 +29,55 @@ def test_default_mission_completes(tmp_path):
     assert {"time", "fuselage_state", "arm_state", "arm_torque", "grasp_force", "p_mE"} <= set(log.files)
 
 
+# Who decides (controllers, estimators, the supervisor), what only passes samples on, and
+# what the physics is (ground truth may feed only the physics, the sensor models and the
+# loggers).
+DECIDERS = ("helicopter.position_controller", "helicopter.attitude_controller", "helicopter.yaw_controller",
+            "helicopter.compensator", "arm.impedance_controller", "arm.hold_controller", "mission.supervisor",
+            "sensors.navigation_filter", "sensors.target_tracker")
+SENSOR_MODELS = ("sensors.imu", "sensors.gps", "sensors.ft", "sensors.joints", "sensors.vision")
+PASS_THROUGH = ("helicopter.zoh.", "arm.zoh.", "arm.torque_loop", "sensors.arm_state")
+
+
+def _sources(diagram, system, port_index, connections, path=()):
+    """The systems that feed ``system``'s input ``port_index``: sensor models and
+    deciders end the walk; pass-through systems are walked through."""
+    source, _ = connections[(system, InputPortIndex(port_index))]
+    name = source.get_name()
+    path = path + (f"{system.get_name()}.{system.get_input_port(port_index).get_name()} <- {name}",)
+    if name.startswith(PASS_THROUGH):
+        found = []
+        for i in range(source.num_input_ports()):
+            found += _sources(diagram, source, i, connections, path)
+        return found
+    return [(name, path)]
+
+
+@pytest.mark.parametrize("airframe, coupling", [("main_tail", "kinematic"), ("flettner", "kinematic_yaw"),
+                                                ("main_tail", "full")])
+def test_every_decision_reads_sensors_or_estimates_only(airframe, coupling):
+    """Walks the mission diagram's connections: every input of every controller, estimator
+    and of the supervisor is fed by a sensor model or another decider (through holds and
+    multiplexers), never by the plant, the pole, the grasp, the ideal F/T sensor or the
+    true camera pose."""
+    mission = load_scenario(data=f"scenario: {{airframe: {{name: {airframe}}}, coupling: {coupling}}}",
+                            schema=MissionScenario)
+    md = make_mission_diagram(mission)
+    connections = md.diagram.connection_map()
+    deciders = [system for system in md.diagram.GetSystems() if system.get_name() in DECIDERS]
+    assert {"mission.supervisor", "sensors.navigation_filter", "sensors.target_tracker",
+            "arm.impedance_controller"} <= {system.get_name() for system in deciders}
+    # The walk does see ground truth where it flows: the rotor (physics) reads the plant.
+    rotor = md.helicopter.rotor
+    assert ("plant", ) == tuple({name for name, _ in _sources(
+        md.diagram, rotor, rotor.GetInputPort("fuselage_state").get_index(), connections)})
+    for system in deciders:
+        for i in range(system.num_input_ports()):
+            assert (system, InputPortIndex(i)) in connections, f"{system.get_name()}.{system.get_input_port(i).get_name()} unconnected"
+            for name, path in _sources(md.diagram, system, i, connections):
+                assert name.startswith(SENSOR_MODELS) or name in DECIDERS, " / ".join(path)
+
+
 def _short(seed, duration=2.0):
     mission = MissionScenario(duration_s=duration)
     mission.sensors.seed = seed
@@ -37,9 +87,9 @@ def _short(seed, duration=2.0):
 
 def test_same_seed_is_bit_identical_and_another_seed_is_not():
     first, again, other = _short(3), _short(3), _short(4)
-    for name in ("fuselage_state", "arm_torque", "fuselage_measured"):
+    for name in ("fuselage_state", "arm_torque", "fuselage_estimated"):
         np.testing.assert_array_equal(first.logs[name], again.logs[name])
-    assert not np.array_equal(first.logs["fuselage_measured"], other.logs["fuselage_measured"])
+    assert not np.array_equal(first.logs["fuselage_estimated"], other.logs["fuselage_estimated"])
 
 
 def test_losing_the_target_aborts_and_leaves_the_helicopter_hovering(tmp_path):

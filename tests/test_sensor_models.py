@@ -38,14 +38,23 @@ def quiet(config):
     return config
 
 
+# Inputs that most tests do not care about: a fuselage at rest (the IMU then reads
+# gravity) and the vision's second point where the first one defaults to.
+DEFAULT_INPUTS = {"fuselage_acceleration": np.zeros(6), "p_WF": [0.0, 0.0, 2.0]}
+
+
 def run(sensor, inputs: dict, t_final: float, *, ramp: tuple | None = None,
         max_step: float | None = None, log_period: float | None = None):
     """Simulates ``sensor`` with constant ``inputs`` (port name → value or a callable
-    ``builder -> OutputPort``) and optionally ``ramp = (port, x0, slope)`` (an
-    Integrator). Returns {output port name: (times, data (N, size))}."""
+    ``builder -> OutputPort``; DEFAULT_INPUTS for the sensor's ports not given) and
+    optionally ``ramp = (port, x0, slope)`` (an Integrator). Returns {output port name:
+    (times, data (N, size))}."""
     builder = DiagramBuilder()
     builder.AddNamedSystem("sensor", sensor)
     integrator = None
+    ramped = {ramp[0]} if ramp is not None else set()
+    inputs = {**{name: value for name, value in DEFAULT_INPUTS.items()
+                 if sensor.HasInputPort(name) and name not in ramped}, **inputs}
     for name, value in inputs.items():
         port = value(builder) if callable(value) else builder.AddSystem(
             ConstantVectorSource(np.asarray(value, dtype=float))).get_output_port()
@@ -90,11 +99,13 @@ def unit(n, i, scale=1.0):
 # ---------------------------------------------------------------------------------------------
 
 CONTRACTS = [
-    (ImuSensor, {"fuselage_state": 12}, {"attitude": 3, "body_rates": 3}),
-    (GpsSensor, {"fuselage_state": 12}, {"position": 3, "velocity": 3}),
-    (RealisticForceTorqueSensor, {"wrench": 6}, {"wrench": 6}),
-    (JointSensors, {"arm_state": 14, "arm_torque": 7}, {"position": 7, "velocity": 7, "torque": 7}),
-    (VisionTracker, {"X_WC": 6, "p_WT": 3, "enabled": 1}, {"p_CT": 3, "tracking": 1}),
+    (ImuSensor, {"fuselage_state": 12, "fuselage_acceleration": 6},
+     {"attitude": 3, "body_rates": 3, "specific_force": 3, "sample_time": 1}),
+    (GpsSensor, {"fuselage_state": 12}, {"position": 3, "velocity": 3, "sample_time": 1}),
+    (RealisticForceTorqueSensor, {"wrench": 6}, {"wrench": 6, "sample_time": 1}),
+    (JointSensors, {"arm_state": 14, "arm_torque": 7}, {"position": 7, "velocity": 7, "torque": 7, "sample_time": 1}),
+    (VisionTracker, {"X_WC": 6, "p_WT": 3, "p_WF": 3, "enabled": 1},
+     {"p_CT": 3, "tracking": 1, "p_CF": 3, "fixing_tracking": 1, "sample_time": 1}),
 ]
 
 
@@ -420,7 +431,7 @@ def test_same_seed_identical_different_seed_different(cls, inputs):
     for name in first:
         np.testing.assert_array_equal(first[name][0], again[name][0])
         np.testing.assert_array_equal(first[name][1], again[name][1])  # bit-identical
-        if name != "tracking":
+        if name not in ("tracking", "fixing_tracking", "sample_time"):  # noise-free outputs
             assert not np.array_equal(first[name][1], other[name][1])
 
 
@@ -496,3 +507,65 @@ def test_fov_of_90_degrees_is_allowed():
 def test_constructors_validate(make, message):
     with pytest.raises(ConfigError, match=message):
         make()
+
+
+# ---------------------------------------------------------------------------------------------
+# Sample times, the accelerometer, the vision's second point
+# ---------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("cls, inputs", SEEDED, ids=[c[0].__name__ for c in SEEDED])
+def test_sample_time_says_when_the_held_sample_was_taken(cls, inputs):
+    sensor = cls(seed=1)
+    T, latency = sensor.period_s, sensor.latency_s
+    times, stamps = run(sensor, inputs, 30.5 * T, max_step=T / SUBSTEPS)["sample_time"]
+    stamps = stamps[:, 0]
+    phase = (times - latency) / T
+    # Exactly at an update the logger may see either side of it: leave those instants out.
+    later = (times > latency + T) & (np.abs(phase - np.round(phase)) > 1e-6)
+    # The output held at time t is the sample taken at the last k T with k T + latency < t.
+    expected = np.floor(phase[later]) * T
+    np.testing.assert_allclose(stamps[later], expected, rtol=0, atol=1e-9)
+    assert np.all(stamps[~later] <= times[~later])
+
+
+def test_accelerometer_reads_specific_force_in_H():
+    """Level at rest: +g along z_H; rolled 90° about x: gravity along y_H; an upward
+    acceleration adds to it; a forward acceleration in W shows up along x_H at yaw 0."""
+    g = 9.81
+    cases = [(fuselage_state(), np.zeros(6), [0.0, 0.0, g]),
+             (fuselage_state(rpy=(math.pi / 2, 0.0, 0.0)), np.zeros(6), [0.0, g, 0.0]),
+             (fuselage_state(), np.r_[0.0, 0.0, 0.0, 0.0, 0.0, 2.0], [0.0, 0.0, g + 2.0]),
+             (fuselage_state(rpy=(0.0, 0.0, math.pi / 2)), np.r_[0.0, 0.0, 0.0, 1.5, 0.0, 0.0], [0.0, -1.5, g])]
+    for state, acceleration, expected in cases:
+        logs = run(ImuSensor(quiet(ImuConfig())), {"fuselage_state": state, "fuselage_acceleration": acceleration},
+                   0.05)
+        np.testing.assert_allclose(logs["specific_force"][1][-1], expected, rtol=0, atol=1e-12)
+
+
+def test_accelerometer_noise_and_seeded_bias():
+    config = ImuConfig()
+    sensor = ImuSensor(config, seed=7)
+    bias = sensor.accel_bias_m_s2
+    assert np.all(np.abs(bias) < 5 * config.accel_bias_std_m_s2) and np.any(bias != 0.0)
+    _check_statistics(_samples(ImuSensor(config, seed=7), {"fuselage_state": fuselage_state()}, "specific_force"),
+                      [0.0, 0.0, 9.81], config.accel_noise_std_m_s2, bias)
+    np.testing.assert_array_equal(ImuSensor(config, seed=7).accel_bias_m_s2, bias)
+    assert not np.array_equal(ImuSensor(config, seed=8).accel_bias_m_s2, bias)
+    # The accelerometer has its own noise stream: the gyro's noise does not depend on it.
+    quiet_accel = dataclasses.replace(config, accel_noise_std_m_s2=0.0, accel_bias_std_m_s2=0.0)
+    state = {"fuselage_state": fuselage_state(w=(0.0, 0.2, 0.0))}
+    np.testing.assert_array_equal(run(ImuSensor(config, seed=3), state, 0.1)["body_rates"][1],
+                                  run(ImuSensor(quiet_accel, seed=3), state, 0.1)["body_rates"][1])
+
+
+def test_vision_second_point_shares_the_frames_orientation_error():
+    """p_CF is measured like p_CT, with the same camera-orientation error in a frame and
+    its own position noise; each point has its own field-of-view check."""
+    orientation_only = VisionConfig(position_noise_std_m=0.0)
+    inputs = _vision_inputs(p_WT=[0.0, 0.0, 2.0], p_WF=[0.0, 0.0, 2.0])
+    logs = run(VisionTracker(orientation_only, seed=2), inputs, 0.5)
+    np.testing.assert_allclose(logs["p_CF"][1], logs["p_CT"][1], rtol=0, atol=1e-15)
+    logs = run(VisionTracker(VisionConfig(), seed=2), inputs, 0.5)
+    assert not np.array_equal(logs["p_CF"][1][-1], logs["p_CT"][1][-1])
+    outside = run(VisionTracker(), _vision_inputs(p_WF=[3.0, 0.0, 1.0]), 0.3)  # 72° off the axis
+    assert outside["tracking"][1][-1, 0] == 1.0 and outside["fixing_tracking"][1][-1, 0] == 0.0

@@ -1,5 +1,5 @@
 """The mission supervisor alone: every phase transition, guard, timeout and the abort path,
-driven by hand-set inputs on its own context."""
+driven by hand-set measurements on its own context."""
 
 import numpy as np
 import pytest
@@ -9,32 +9,37 @@ from pydrake.systems.analysis import Simulator
 from aerial_manip.mission import PHASES, MissionConfig, MissionSupervisor
 
 HOVER_POINT = np.array([1.0, 2.0, 3.0])
-# The ready pose's tcp in H: ahead of and below the fuselage.
+# The arm base m under the fuselage (main–tail mount: z_m down), and the ready pose's tcp
+# in H: ahead of and below the fuselage.
+X_Hm = RigidTransform(RollPitchYaw(np.pi, 0.0, 0.0), [0.0, 0.0, -0.4])
 READY_TCP_H = RigidTransform(RollPitchYaw(np.pi, 0.0, 0.0), [0.6, 0.0, -1.2])
 DEPTH = 0.25
-# The tracker's camera in W and the target it sees (so vision puts the grasp point at
-# X_WC p_CT).
-X_WC = np.array([np.pi, 0.0, 0.0, 0.5, 2.0, 2.0])
-P_CT = np.array([0.1, -0.2, 1.5])
+# Where the tracker sees the grasp point and the fixing's top, in H, hovering at the
+# hover point (level, yaw 0: then W and H axes agree), and so where they are in W.
+P_HT = READY_TCP_H.translation() - [0.0, 0.0, 0.1]
+P_HF = P_HT - [0.0, 0.0, 0.85]
+GRASP_W, FIXING_W = HOVER_POINT + P_HT, HOVER_POINT + P_HF
 
 
-def _grasp_point_W():
-    return RigidTransform(RollPitchYaw(X_WC[:3]), X_WC[3:]) @ P_CT
+def _H_to_m(p_H):
+    return X_Hm.inverse() @ np.asarray(p_H, float)
 
 
 class Driver:
-    """A bare supervisor on its own context: set the inputs, advance whole periods."""
+    """A bare supervisor on its own context: set the measurements, advance whole periods.
+    With ``follow`` the measured tcp follows the supervisor's target exactly."""
 
     def __init__(self, **config):
         self.config = MissionConfig(**config)
         self.supervisor = MissionSupervisor(self.config, hover_point_W=HOVER_POINT, ready_tcp_H=READY_TCP_H,
-                                            insertion_depth_m=DEPTH)
+                                            X_Hm=X_Hm, insertion_depth_m=DEPTH)
         self.simulator = Simulator(self.supervisor)
         self.context = self.simulator.get_mutable_context()
-        self.inputs = dict(fuselage_state=np.r_[np.zeros(3), self.supervisor.start_position(), np.zeros(6)],
-                           p_CT=P_CT, tracking=[0.0], X_WC=X_WC, ee_position_error=np.zeros(3),
-                           ft_wrench=np.zeros(6), pole_state=np.zeros(2))
-        self.set()
+        self.inputs = dict(fuselage_state=np.zeros(12), p_HT=P_HT, v_HT=np.zeros(3), target_valid=[0.0], p_HF=P_HF,
+                           v_HF=np.zeros(3), fixing_valid=[1.0], ee_position_m=_H_to_m(READY_TCP_H.translation()),
+                           ft_wrench=np.zeros(6))
+        self.follow = False
+        self.at(self.supervisor.start_position())
         self.simulator.Initialize()
 
     def set(self, **values):
@@ -43,11 +48,15 @@ class Driver:
             self.supervisor.GetInputPort(name).FixValue(self.context, np.asarray(value, float))
 
     def at(self, position, velocity=(0.0, 0.0, 0.0)):
-        self.set(fuselage_state=np.r_[np.zeros(3), position, np.zeros(3), velocity])
+        """The helicopter (level) at ``position``: the tracked points move in H to match."""
+        position = np.asarray(position, float)
+        self.set(fuselage_state=np.r_[np.zeros(3), position, np.zeros(3), velocity], p_HT=GRASP_W - position,
+                 p_HF=FIXING_W - position)
 
     def advance(self, seconds):
-        periods = int(round(seconds / self.config.period_s))
-        for _ in range(periods):
+        for _ in range(int(round(seconds / self.config.period_s))):
+            if self.follow:
+                self.set(ee_position_m=self.output("ee_target")[0:3])
             self.simulator.AdvanceTo(self.context.get_time() + self.config.period_s)
 
     @property
@@ -55,7 +64,7 @@ class Driver:
         return self.supervisor.state(self.context)
 
     def output(self, name):
-        return self.supervisor.GetOutputPort(name).Eval(self.context)
+        return self.supervisor.GetOutputPort(name).Eval(self.context).copy()
 
     def phase(self):
         index = int(self.output("phase")[0])
@@ -67,19 +76,26 @@ def _area(driver):
     return HOVER_POINT + np.asarray(driver.config.area_offset_m)
 
 
-def _to_approach(driver):
+def _goal(driver):
+    return HOVER_POINT  # the tracked point at P_HT puts the hover goal at the hover point
+
+
+def _to_tracking_on(driver):
     driver.at(_area(driver))
     driver.advance(0.04)
     assert driver.phase() == "tracking_on"
-    driver.set(tracking=[1.0])
+
+
+def _to_approach(driver):
+    _to_tracking_on(driver)
+    driver.set(target_valid=[1.0])
     driver.advance(0.6)
     assert driver.phase() == "approach"
 
 
 def _to_hover_close(driver):
     _to_approach(driver)
-    goal = _grasp_point_W() - READY_TCP_H.translation() + [0.0, 0.0, driver.config.standoff_m]
-    driver.at(goal)
+    driver.at(_goal(driver))
     driver.advance(0.04)
     assert driver.phase() == "hover_close"
 
@@ -90,143 +106,186 @@ def _to_grasp(driver):
     assert driver.phase() == "grasp"
 
 
+def _to_pull(driver):
+    _to_grasp(driver)
+    driver.follow = True
+    driver.advance(0.1 / driver.config.reach_speed_m_s + driver.config.gripper_close_s + 0.2)
+    assert driver.phase() == "pull"
+
+
+def _to_retreat(driver):
+    _to_pull(driver)
+    driver.advance((DEPTH + driver.config.extraction_margin_m) / driver.config.pull_speed_m_s
+                   + driver.config.release_time_s + 0.2)
+    assert driver.phase() == "retreat"
+
+
 def test_ports_and_initial_outputs():
     driver = Driver()
     s = driver.supervisor
     assert {s.get_input_port(i).get_name() for i in range(s.num_input_ports())} == {
-        "fuselage_state", "p_CT", "tracking", "X_WC", "ee_position_error", "ft_wrench", "pole_state"}
+        "fuselage_state", "p_HT", "v_HT", "target_valid", "p_HF", "v_HF", "fixing_valid", "ee_position_m",
+        "ft_wrench"}
     assert driver.phase() == "navigate"
     np.testing.assert_allclose(driver.output("position_target"), driver.supervisor.start_position())
     assert driver.output("grasp")[0] == 0.0 and driver.output("vision_enabled")[0] == 0.0
-    # Before the grasp the arm's target is the ready pose carried with the fuselage.
-    expected = driver.inputs["fuselage_state"][3:6] + READY_TCP_H.translation()
-    np.testing.assert_allclose(driver.output("ee_target")[:3], expected, atol=1e-12)
+    # Before the grasp the arm's target is the ready pose, in m.
+    np.testing.assert_allclose(driver.output("ee_target")[:3], _H_to_m(READY_TCP_H.translation()), atol=1e-12)
+    np.testing.assert_allclose(driver.output("ee_target")[3:6], [0.0, 0.0, 0.0], atol=1e-12)
 
 
 def test_navigation_moves_the_target_at_cruise_speed_and_arrives_when_slow_and_close():
     driver = Driver()
-    start = driver.output("position_target").copy()
+    start = driver.output("position_target")
     driver.advance(1.0)
     travelled = np.linalg.norm(driver.output("position_target") - start)
     assert travelled == pytest.approx(driver.config.cruise_speed_m_s * 1.0, rel=0.03)
-    assert driver.phase() == "navigate"  # not there yet
-    # At the area but too fast: still navigating.
-    driver.at(_area(driver), velocity=(0.5, 0.0, 0.0))
+    assert driver.phase() == "navigate"
+    driver.at(_area(driver), velocity=(0.5, 0.0, 0.0))  # there, but too fast
     driver.advance(0.1)
     assert driver.phase() == "navigate"
-    driver.at(_area(driver))
-    driver.advance(0.04)
-    assert driver.phase() == "tracking_on" and driver.output("vision_enabled")[0] == 1.0
+    _to_tracking_on(driver)
+    assert driver.output("vision_enabled")[0] == 1.0
 
 
 def test_tracking_must_hold_half_a_second_before_the_approach():
     driver = Driver()
-    driver.at(_area(driver))
-    driver.advance(0.04)
-    driver.set(tracking=[1.0])
+    _to_tracking_on(driver)
+    driver.set(target_valid=[1.0])
     driver.advance(0.4)
     assert driver.phase() == "tracking_on"
     driver.advance(0.2)
     assert driver.phase() == "approach"
 
 
-def test_the_approach_goal_is_where_vision_puts_the_grasp_point():
+def test_the_approach_goal_is_where_the_tracked_point_puts_the_tcp():
     driver = Driver()
     _to_approach(driver)
-    np.testing.assert_allclose(driver.state.grasp_W, _grasp_point_W(), atol=1e-12)
-    _to_grasp(Driver())
+    # Vision places the grasp point at the estimated position + R_WH p_HT.
+    np.testing.assert_allclose(driver.state.grasp_W, GRASP_W, atol=1e-12)
+    driver.advance(30.0)  # the target walks there at the approach speed
+    np.testing.assert_allclose(driver.output("position_target"), GRASP_W - READY_TCP_H.translation()
+                               + [0.0, 0.0, driver.config.standoff_m], atol=1e-9)
 
 
-def test_grasp_closes_when_the_tcp_is_on_the_grasp_point_then_pulls_until_extraction():
+def test_the_reach_follows_the_tracked_point_and_closes_on_it():
     driver = Driver()
     _to_grasp(driver)
-    target = driver.output("ee_target")[:3]
-    # The tcp follows its target exactly (no error): it reaches the grasp point at the
-    # reach speed, then the gripper closes over 0.5 s.
-    distance = np.linalg.norm(target - _grasp_point_W())
-    driver.advance(distance / driver.config.reach_speed_m_s + 0.6)
-    assert driver.phase() == "pull" and driver.state.grasped and driver.output("grasp")[0] == 1.0
-    driver.advance(1.0)
-    assert driver.phase() == "pull"
-    assert driver.output("ee_target")[2] > driver.state.pulled_from[2]  # pulling up
-    driver.set(pole_state=[DEPTH + 0.01, 0.1])
+    step = driver.config.reach_speed_m_s * driver.config.period_s
+    # The target starts (nearly) at the ready pose, 0.1 m (the standoff) above the grasp
+    # point, and is tied to the tracked point through an offset fixed in W ...
+    offset = driver.state.reach_offset_W.copy()
+    assert 0.1 - 5 * step <= offset[2] < 0.1 and np.allclose(offset[:2], 0.0, atol=1e-12)
+    np.testing.assert_allclose(driver.output("ee_target")[:3], _H_to_m(P_HT + offset), atol=1e-12)
+    driver.advance(0.5)
+    # ... which shrinks at the reach speed; the helicopter drifts 5 cm back, the target with the point.
+    np.testing.assert_allclose(driver.state.reach_offset_W, offset - [0.0, 0.0, 25 * step], atol=1e-12)
+    driver.at(HOVER_POINT - [0.05, 0.0, 0.0])
+    np.testing.assert_allclose(driver.output("ee_target")[:3],
+                               _H_to_m(P_HT + [0.05, 0.0, 0.0] + driver.state.reach_offset_W), atol=1e-12)
+    driver.follow = True
+    driver.advance(driver.state.reach_offset_W[2] / driver.config.reach_speed_m_s + 0.1)
+    assert 0.0 < driver.output("grasp")[0] < 1.0  # closing, on the point
+    driver.advance(driver.config.gripper_close_s)
+    assert driver.phase() == "pull" and driver.state.grasped
+
+
+def test_a_tcp_that_slips_off_while_closing_reopens_and_tries_again():
+    driver = Driver()
+    _to_grasp(driver)
+    driver.follow = True
+    driver.advance(1.0 + 0.2)
+    assert driver.output("grasp")[0] > 0.0
+    driver.follow = False
+    driver.set(ee_position_m=driver.output("ee_target")[0:3] + [0.05, 0.0, 0.0])
     driver.advance(0.04)
+    assert driver.output("grasp")[0] == 0.0 and driver.state.grasp_retries == 1
+    driver.follow = True
+    driver.advance(driver.config.gripper_close_s + 0.1)
+    assert driver.phase() == "pull"
+
+
+def test_the_pull_rises_relative_to_the_fixing_and_ends_when_the_pole_is_free():
+    driver = Driver()
+    _to_pull(driver)
+    c = driver.config
+    # Where the tcp closed, relative to the fixing (W axes): the gripper closed on the
+    # grasp point, 0.85 m above the fixing's top.
+    np.testing.assert_allclose(driver.state.pull_offset_W, GRASP_W - FIXING_W, atol=1e-9)
+    # The jam holds: a 60 N pull (the F/T reads it) keeps the pole in; the tcp target rises
+    # along W up to pull_height_m above where the gripper closed, and the pull goes on.
+    driver.set(ft_wrench=[0.0, 0.0, 0.0, 0.0, 0.0, -60.0])
+    driver.advance(c.pull_height_m / c.pull_speed_m_s + 0.5)
+    assert driver.phase() == "pull" and driver.state.pull_travel_m == c.pull_height_m
+    np.testing.assert_allclose(driver.output("ee_target")[0:3], _H_to_m(P_HT + [0.0, 0.0, c.pull_height_m]),
+                               atol=1e-9)
+    # The helicopter sinks 0.2 m under the load: the target stays put relative to the
+    # fixing (the world), so in m it rises by as much.
+    driver.at(HOVER_POINT - [0.0, 0.0, 0.2])
+    np.testing.assert_allclose(driver.output("ee_target")[0:3], _H_to_m(P_HT + [0.0, 0.0, c.pull_height_m + 0.2]),
+                               atol=1e-9)
+    # Free (the force falls below release_force_N), high enough: out after release_time_s.
+    driver.set(ft_wrench=[0.0, 0.0, 0.0, 0.0, 0.0, -10.4])
+    driver.advance(c.release_time_s + 0.05)
     assert driver.phase() == "retreat" and driver.state.extracted
-    goal = driver.state.retreat_goal
-    driver.at(goal)
+    driver.at(driver.state.retreat_goal)
     driver.advance(0.04)
     assert driver.phase() == "done"
     assert [name for name, *_ in driver.state.log] == ["navigate", "tracking_on", "approach", "hover_close",
                                                        "grasp", "pull", "retreat", "done"]
 
 
-def test_a_tcp_that_does_not_reach_the_grasp_point_does_not_close_the_gripper():
+def test_a_light_force_before_the_tcp_has_risen_is_not_an_extraction():
     driver = Driver()
-    _to_grasp(driver)
-    driver.set(ee_position_error=[0.05, 0.0, 0.0])  # the tcp stays 5 cm beside its target
-    driver.advance(12.0)
-    assert driver.phase() == "grasp" and driver.output("grasp")[0] == 0.0
-
-
-def _to_pull(driver):
-    _to_grasp(driver)
-    distance = np.linalg.norm(driver.output("ee_target")[:3] - _grasp_point_W())
-    driver.advance(distance / driver.config.reach_speed_m_s + 0.6)
-    assert driver.phase() == "pull"
-
-
-def _to_retreat(driver):
     _to_pull(driver)
-    driver.set(pole_state=[DEPTH + 0.01, 0.1])
-    driver.advance(0.04)
-    assert driver.phase() == "retreat"
+    driver.advance(0.5)  # only 4 cm up: a weak pull must not count as a free pole
+    assert driver.phase() == "pull" and not driver.state.extracted
 
 
-REACH = {
-    "navigate": lambda driver: None,
-    "tracking_on": lambda driver: (driver.at(_area(driver)), driver.advance(0.04)),
-    "approach": _to_approach,
-    "hover_close": _to_hover_close,  # with a settling time beyond the timeout it stays there
-    "grasp": _to_grasp,
-    "pull": _to_pull,
-    "retreat": _to_retreat,
-}
+REACH = {"navigate": lambda driver: None, "tracking_on": _to_tracking_on, "approach": _to_approach,
+         "hover_close": _to_hover_close, "grasp": _to_grasp, "pull": _to_pull, "retreat": _to_retreat}
 
 
 @pytest.mark.parametrize("phase", list(REACH))
 def test_every_phase_times_out_into_the_abort(phase):
-    settle = 10.0 if phase == "hover_close" else 2.0
-    driver = Driver(phase_timeout_s=3.0, settle_time_s=settle)
+    driver = Driver(phase_timeout_s=8.0, settle_time_s=10.0 if phase == "hover_close" else 2.0)
     REACH[phase](driver)
     assert driver.phase() == phase
-    if phase == "tracking_on":
-        driver.set(tracking=[0.0])  # the target never locks
-    elif phase == "approach":
+    driver.follow = False
+    if phase == "approach":
         driver.at(_area(driver))  # held away from the goal
     elif phase == "grasp":
-        driver.set(ee_position_error=[0.05, 0.0, 0.0])  # the tcp never gets there
+        driver.set(ee_position_m=driver.output("ee_target")[0:3] + [0.05, 0.0, 0.0])  # never gets there
+    elif phase == "pull":
+        driver.set(ft_wrench=[0.0, 0.0, 0.0, 0.0, 0.0, -60.0])  # jammed for good
     elif phase == "retreat":
         driver.at(driver.state.retreat_goal - [0.0, 0.0, 1.0])  # never climbs
-    t_phase = driver.state.t_phase
-    driver.advance(t_phase + 3.1 - driver.context.get_time())
+    driver.advance(driver.state.t_phase + 8.1 - driver.context.get_time())
     assert driver.phase() == "abort"
-    assert driver.state.reason == f"{phase}: timeout after 3 s"
+    assert driver.state.reason == f"{phase}: timeout after 8 s"
 
 
 def test_losing_the_target_while_closing_in_aborts_opens_the_gripper_and_holds_position():
     driver = Driver()
     _to_grasp(driver)
     here = driver.inputs["fuselage_state"][3:6].copy()
-    driver.set(tracking=[0.0])
+    driver.set(target_valid=[0.0])
     driver.advance(0.04)
     assert driver.phase() == "abort" and driver.state.reason == "grasp: vision tracking lost"
     driver.at(here + [0.3, 0.0, 0.0])  # drifting: the hold stays where the abort began
     driver.advance(0.5)
     np.testing.assert_allclose(driver.output("position_target"), here, atol=1e-12)
     assert driver.output("grasp")[0] == 0.0
-    # Folded back: the arm's target is the ready pose carried with the fuselage again.
-    np.testing.assert_allclose(driver.output("ee_target")[:3], here + [0.3, 0.0, 0.0] + READY_TCP_H.translation(),
-                               atol=1e-12)
+    np.testing.assert_allclose(driver.output("ee_target")[:3], _H_to_m(READY_TCP_H.translation()), atol=1e-12)
+
+
+def test_losing_the_fixing_in_the_pull_aborts_and_releases_the_pole():
+    driver = Driver()
+    _to_pull(driver)
+    driver.set(fixing_valid=[0.0])
+    driver.advance(0.04)
+    assert driver.phase() == "abort" and driver.state.reason == "pull: vision lost the fixing"
+    assert driver.output("grasp")[0] == 0.0
 
 
 def test_an_excessive_interaction_force_aborts_the_pull():

@@ -9,7 +9,7 @@ import copy
 
 import numpy as np
 
-from ..config import Scenario
+from ..config import COUPLINGS, Scenario
 from ..hover import make_hover_diagram, trim_and_linearize
 from .parallel import map_ordered
 
@@ -56,7 +56,7 @@ def eigen_case(args) -> dict:
 
 
 def eigen_study(scenario: Scenario | None = None, *, airframes=("main_tail", "flettner"),
-                couplings=("none", "independent", "kinematic", "kinematic_yaw", "dynamic", "full"),
+                couplings=COUPLINGS,
                 decouplings=("D",), executor=None) -> dict:
     """Every airframe × coupling mode (× decoupling block), each trimmed and linearised."""
     scenario = scenario if scenario is not None else Scenario()

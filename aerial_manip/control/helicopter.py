@@ -16,7 +16,7 @@ from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..config import HelicopterControlConfig, Scenario
-from ..frames import (FUSELAGE_STATE_SIZE, body_rates, cross3, euler_rates_to_body_rates, wrap_angle,
+from ..frames import (FUSELAGE_STATE_SIZE, body_rates, cross3, euler_rates_to_body_rates, rotation_WH, wrap_angle,
                       yaw_rate_from_body_rates)
 from .nominal import NUMERIC_SCALARS, NominalModel
 
@@ -25,8 +25,11 @@ from .nominal import NUMERIC_SCALARS, NominalModel
 class HelicopterModel:
     """What blocks D and C know of the helicopter alone (nominal, from the model)."""
 
-    # Total take-off mass incl. arm, kg (the position loop's mass).
+    # Total take-off mass incl. arm, kg (the position loop's mass without C).
     total_mass_kg: float
+    # The helicopter alone (the airframe model, without arm and gripper), kg: the position
+    # loop's mass with C, which measures the arm's force instead of modelling it.
+    helicopter_mass_kg: float
     # Fuselage (helicopter alone) inertia about its CoM Ho, in H, kg m² (3x3, row-major).
     inertia_H: tuple[float, ...]
     # Rotor angular momentum in H, kg m²/s.
@@ -45,6 +48,7 @@ class HelicopterModel:
         return HelicopterModel(
             # The flying system only: the scene (pole, fixing) is not carried.
             total_mass_kg=float(plant.CalcTotalMass(context, [am.airframe] + am.arm_and_gripper_instances())),
+            helicopter_mass_kg=float(plant.CalcTotalMass(context, [am.airframe])),
             inertia_H=tuple(inertia.ravel()), h_rotor_H=tuple(np.asarray(h_rotor_H, float)),
             R_Hm=tuple(X_Hm.rotation().matrix().ravel()), p_Hm_H=tuple(X_Hm.translation()),
             gravity_m_s2=gravity_m_s2)
@@ -76,12 +80,23 @@ def PositionController_(T):
         the lift vector ``f = m (a + g ẑ)`` in the heading frame gives
         ``pitch_d = atan2(f_x, f_z)``, ``roll_d = atan2(−f_y, √(f_x² + f_z²))``, ``F = |f|``.
 
+        Without C, m is the total mass (the hanging arm's weight carried statically). With C
+        (the dynamical coupling of sec. IV, which "feeds the measured resultant force and the
+        torque between the manipulator and the fuselage directly to the actuators of the main
+        rotor blades"), the vertical part of the lift vector is that of the helicopter alone
+        plus the measured vertical force: ``f_z = m_H (a_z + g) − (R_WH F_inter)_z`` (input
+        ``interaction_force``: the arm's force on the fuselage, in H, from the F/T sensor),
+        so a pull on a jammed pole does not sink the helicopter; the horizontal part stays
+        ``m a_xy`` (the measured horizontal force would tilt the helicopter against every
+        arm motion, which C's torque part is there to keep the attitude from).
+
         .. pydrake_system::
 
             name: PositionController
             input_ports:
             - fuselage_state
             - position_target
+            - interaction_force (with compensator only)
             output_ports:
             - lift_command
             - attitude_target
@@ -94,6 +109,10 @@ def PositionController_(T):
             self._state_port = self.DeclareVectorInputPort("fuselage_state", FUSELAGE_STATE_SIZE)
             self._target_port = self.DeclareVectorInputPort("position_target", 3)
             inputs = {self._state_port.ticket(), self._target_port.ticket()}
+            self._force_port = None
+            if gains.compensator:
+                self._force_port = self.DeclareVectorInputPort("interaction_force", 3)
+                inputs.add(self._force_port.ticket())
             # The three outputs share one computation per context.
             self._lift_cache = self.DeclareCacheEntry(
                 description="acceleration and lift vector",
@@ -114,8 +133,14 @@ def PositionController_(T):
             s = self._state_port.Eval(context)
             error = self._target_port.Eval(context) - s[3:6]
             a = self._gains.k_p_1_s2 * error - self._gains.k_v_1_s * s[9:12]
-            m = self._model.total_mass_kg
-            f_x, f_y, f_z = m * a[0], m * a[1], m * (a[2] + self._model.gravity_m_s2)
+            if self._force_port is None:
+                m = self._model.total_mass_kg
+                f_x, f_y, f_z = m * a[0], m * a[1], m * (a[2] + self._model.gravity_m_s2)
+            else:
+                m = self._model.total_mass_kg
+                F_z = (rotation_WH(s[0:3]) @ self._force_port.Eval(context))[2]
+                f_x, f_y = m * a[0], m * a[1]
+                f_z = self._model.helicopter_mass_kg * (a[2] + self._model.gravity_m_s2) - F_z
             c, sn = np.cos(s[2]), np.sin(s[2])
             value.set_value((a, (c * f_x + sn * f_y, -sn * f_x + c * f_y, f_z)))
 
@@ -297,7 +322,9 @@ def YawController_(T):
 def Compensator_(T):
 
     class Impl(LeafSystem_[T]):
-        """Compensator C (paper sec. IV): ``T_r = F_inter × p_m-cm + T_inter`` in H, N m.
+        """Compensator C (paper sec. IV): ``T_r = F_inter × p_m-cm + T_inter`` in H, N m, for
+        the attitude and yaw loops; and ``F_inter`` in H (output ``interaction_force``), N,
+        for the position loop's lift.
 
         The F/T wrench ``[T_inter; F_inter]`` (in m) is the arm's action on the fuselage
         at m; ``p_m-cm`` runs from m to the centre of mass about which block D writes the
@@ -312,6 +339,7 @@ def Compensator_(T):
             - ft_wrench
             output_ports:
             - compensation_torque
+            - interaction_force
         """
 
         def _construct(self, model: HelicopterModel, converter=None):
@@ -322,6 +350,8 @@ def Compensator_(T):
             self._wrench_port = self.DeclareVectorInputPort("ft_wrench", 6)
             self.DeclareVectorOutputPort("compensation_torque", 3, self._calc,
                                          prerequisites_of_calc={self.all_input_ports_ticket()})
+            self.DeclareVectorOutputPort("interaction_force", 3, self._calc_force,
+                                         prerequisites_of_calc={self.all_input_ports_ticket()})
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._model, converter=converter)
@@ -331,6 +361,9 @@ def Compensator_(T):
             T_inter_H = self._R_Hm @ wrench_m[:3]
             F_inter_H = self._R_Hm @ wrench_m[3:]
             output.SetFromVector(cross3(F_inter_H, self._p_m_cm_H) + T_inter_H)
+
+        def _calc_force(self, context, output):
+            output.SetFromVector(self._R_Hm @ self._wrench_port.Eval(context)[3:])
 
     return Impl
 

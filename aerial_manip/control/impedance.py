@@ -99,10 +99,14 @@ def CartesianImpedanceController_(T):
         ``fuselage_state`` (12: [rpy, p_WH, w_WH_W, v_WH_W], the measured fuselage
         state; with a fuselage welded to the world feed the constant weld pose, zeros);
         ``ee_target`` (12: [p_WEd (m), rpy_WEd (rad), v_WEd_W (m/s), w_WEd_W (rad/s)],
-        the desired pose and twist of E in the world, see ``ee_target_vector``).
+        the desired pose and twist of E in the world, see ``ee_target_vector``; with
+        ``target_frame: base`` the same in the arm base frame m, [p_mEd, rpy_mEd,
+        v_mEd_m, w_mEd_m], rates relative to m: it is placed in W with the measured
+        fuselage state, whose position then cancels out of the error).
 
         Outputs: ``arm_torque`` (7, N m, τ_d of eq. 11, clipped to the limits);
-        ``ee_position_error`` (3, m, p_WEd − p_WE in W); ``cog_distance`` (1, m: mode
+        ``ee_position_error`` (3, m, p_WEd − p_WE in W); ``ee_position_m`` (3, m, the tcp
+        in m from the measured joints); ``cog_distance`` (1, m: mode
         ``plane``: signed distance n̂·(r_CoG − p) of the arm CoG (8 links + gripper +
         payload) from P; mode ``yaw_axis``: its horizontal distance from the yaw axis);
         mode ``yaw_axis`` only: ``yaw_target`` (1, rad, for the helicopter's yaw loop).
@@ -135,6 +139,7 @@ def CartesianImpedanceController_(T):
             - arm_torque
             - ee_position_error
             - cog_distance
+            - ee_position_m
             - yaw_target (mode yaw_axis only)
         """
 
@@ -165,6 +170,9 @@ def CartesianImpedanceController_(T):
             wall = config.wall
             self._wall_n_m = np.asarray(wall.normal_m, float) / np.linalg.norm(wall.normal_m)
             self._yaw_mode = config.mode == "yaw_axis"
+            self._target_in_base = config.target_frame == "base"
+            X_Hm = am.plant.CalcRelativeTransform(am.plant.CreateDefaultContext(), am.fuselage.body_frame(), am.frame_m)
+            self._R_Hm, self._p_Hm = X_Hm.rotation().matrix(), X_Hm.translation()
 
             self._arm_port = self.DeclareVectorInputPort("arm_state", ARM_STATE_SIZE)
             self._fuselage_port = self.DeclareVectorInputPort("fuselage_state", FUSELAGE_STATE_SIZE)
@@ -181,6 +189,8 @@ def CartesianImpedanceController_(T):
                                          prerequisites_of_calc=states | {self._target_port.ticket()})
             self.DeclareVectorOutputPort("cog_distance", 1, self._calc_cog_distance,
                                          prerequisites_of_calc=states)
+            self.DeclareVectorOutputPort("ee_position_m", 3, self._calc_position_m,
+                                         prerequisites_of_calc={self._arm_port.ticket()})
             if self._yaw_mode:
                 yaw_state = self.DeclareContinuousState(1)
                 self.DeclareStateOutputPort("yaw_target", yaw_state)
@@ -212,10 +222,28 @@ def CartesianImpedanceController_(T):
             output.SetFromVector([self._cog(s)[2]])
 
         def _calc_position_error(self, context, output):
-            self._set_state(context)
+            _, s = self._set_state(context)
             plant, pc = self._nominal.plant, self._nominal.context
             p_WE = plant.CalcRelativeTransform(pc, self._W, self._E).translation()
-            output.SetFromVector(self._target_port.Eval(context)[0:3] - p_WE)
+            output.SetFromVector(self._target_W(self._target_port.Eval(context), s)[0] - p_WE)
+
+        def _calc_position_m(self, context, output):
+            arm = self._arm_port.Eval(context)
+            self._nominal.set_state(self._fuselage_port.Eval(context), arm)
+            plant, pc = self._nominal.plant, self._nominal.context
+            output.SetFromVector(plant.CalcRelativeTransform(pc, self._m, self._E).translation())
+
+        def _target_W(self, target, s):
+            """(p_WEd, R_WEd, v_WEd_W, w_WEd_W) of the ``ee_target`` input; a target in the
+            base frame m is placed with the measured fuselage state ``s``."""
+            R_d = rotation_WH(target[3:6])  # any roll-pitch-yaw to R, written out
+            if not self._target_in_base:
+                return target[0:3], R_d, target[6:9], target[9:12]
+            R_WH, p_WH, w_W = rotation_WH(s[0:3]), s[3:6], s[6:9]
+            R_Wm = R_WH @ self._R_Hm
+            p = p_WH + R_WH @ self._p_Hm + R_Wm @ target[0:3]
+            return (p, R_Wm @ R_d, s[9:12] + cross3(w_W, p - p_WH) + R_Wm @ target[6:9],
+                    w_W + R_Wm @ target[9:12])
 
         def _calc_torque(self, context, output):
             output.SetFromVector(self.torque_terms(context)["total"])
@@ -257,7 +285,7 @@ def CartesianImpedanceController_(T):
             arm, s = self._set_state(context)
             target = self._target_port.Eval(context)
             kinematics = self._kinematics()
-            F_W = self._cartesian_wrench(kinematics, target)
+            F_W = self._cartesian_wrench(kinematics, self._target_W(target, s))
             J_q = kinematics["J_q"]
             tau_cart = J_q.T @ F_W
             tau_wall = self._wall_torque(kinematics, arm)
@@ -299,12 +327,13 @@ def CartesianImpedanceController_(T):
                         J_q=np.vstack([J_full[3:6][:, self._arm_v], J_full[0:3][:, self._arm_v]]),
                         r=r, J_cog=J_cog, J_4=J_4, p_W4=p_W4)
 
-        def _cartesian_wrench(self, k: dict, target) -> np.ndarray:
-            """The impedance wrench of eq. (12), [force; torque] in W; gains diagonal in m."""
+        def _cartesian_wrench(self, k: dict, target_W) -> np.ndarray:
+            """The impedance wrench of eq. (12), [force; torque] in W, for the target pose
+            and twist ``target_W`` (p, R, v, w in W); gains diagonal in m."""
+            p_d, R_WEd, v_d, w_d = target_W
             R_Wm, V_WE = k["R_Wm"], k["V_WE"]
-            R_WEd = rotation_WH(target[3:6])  # any roll-pitch-yaw to R, written out
-            error_W = np.concatenate([target[0:3] - k["p_WE"], _orientation_error(R_WEd, k["R_WE"])])
-            rate_error_W = np.concatenate([target[6:9] - V_WE[3:6], target[9:12] - V_WE[0:3]])
+            error_W = np.concatenate([p_d - k["p_WE"], _orientation_error(R_WEd, k["R_WE"])])
+            rate_error_W = np.concatenate([v_d - V_WE[3:6], w_d - V_WE[0:3]])
             F_m = (self._K * np.concatenate([R_Wm.T @ error_W[:3], R_Wm.T @ error_W[3:]])
                    + self._D * np.concatenate([R_Wm.T @ rate_error_W[:3], R_Wm.T @ rate_error_W[3:]]))
             return np.concatenate([R_Wm @ F_m[:3], R_Wm @ F_m[3:]])

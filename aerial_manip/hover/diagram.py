@@ -53,10 +53,11 @@ def make_hover_diagram(scenario: Scenario | None = None, *, open_attitude_loop: 
     rotor the physics runs when it differs from what the controllers know.
 
     Exported inputs: ``position_target`` (3, m, in W), ``yaw_target`` (1, rad; not in
-    mode kinematic_yaw, where the manipulator commands yaw), ``ee_target`` (12, the
+    modes kinematic_yaw and full_yaw, where the manipulator commands yaw), ``ee_target`` (12, the
     impedance controller's world target [p, rpy, v, w]; coupling modes only), and with
     ``open_attitude_loop`` ``angular_acceleration_command`` (2, rad/s²). Exported
-    outputs: ``fuselage_state`` (12), ``arm_state`` (14), ``ft_wrench`` (6),
+    outputs: ``fuselage_state`` (12), ``fuselage_acceleration`` (6, [α_WH_W; a_WHo_W]),
+    ``arm_state`` (14), ``ft_wrench`` (6),
     ``rotor_wrench_H`` (6), ``rotor_generated`` (4), ``arm_torque`` (7), ``body_poses``,
     and in coupling modes ``ee_position_error`` (3, m) and ``cog_distance`` (1, m).
     """
@@ -114,6 +115,7 @@ def _export(builder, am, helicopter, arm, ft, *, yaw_from_arm: bool, open_attitu
         builder.ExportInput(helicopter.attitude.GetInputPort("angular_acceleration_command"),
                             "angular_acceleration_command")
     builder.ExportOutput(plant.get_state_output_port(am.airframe), "fuselage_state")
+    builder.ExportOutput(plant.get_generalized_acceleration_output_port(am.airframe), "fuselage_acceleration")
     builder.ExportOutput(plant.get_state_output_port(am.arm), "arm_state")
     builder.ExportOutput(ft.GetOutputPort("wrench"), "ft_wrench")
     builder.ExportOutput(helicopter.rotor.GetOutputPort("wrench_H"), "rotor_wrench_H")

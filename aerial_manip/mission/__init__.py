@@ -3,10 +3,11 @@
 simulation diagram with realistic sensors), ``run`` (simulate, summarise, write)."""
 
 from .diagram import MissionDiagram, make_mission_diagram
-from .run import MissionRun, arm_points_in_m, mission_summary, run_mission, simulate_mission
+from .checks import TrueKinematics, paper_checks
+from .run import MissionRun, mission_summary, run_mission, simulate_mission
 from .scenario import PHASES, MissionConfig, MissionScenario
 from .supervisor import MissionSupervisor, SupervisorState
 
 __all__ = ["PHASES", "MissionConfig", "MissionDiagram", "MissionRun", "MissionScenario", "MissionSupervisor",
-           "SupervisorState", "arm_points_in_m", "make_mission_diagram", "mission_summary", "run_mission",
+           "SupervisorState", "TrueKinematics", "paper_checks", "make_mission_diagram", "mission_summary", "run_mission",
            "simulate_mission"]

@@ -14,7 +14,8 @@ from pydrake.systems.framework import EventStatus
 
 from ..plotting import plot_mission
 from ..safety import Envelope, envelope_violation
-from .diagram import MissionDiagram, make_mission_diagram
+from .checks import TrueKinematics, estimator_metrics, paper_checks, phase_mask, rms, tracking_metrics, wall_metrics
+from .diagram import LOG_PERIOD_S, MissionDiagram, make_mission_diagram
 from .scenario import MissionScenario
 from .supervisor import SupervisorState
 
@@ -93,7 +94,8 @@ def simulate_mission(md: MissionDiagram, *, progress=None, meshcat=None,
     for name, logger in md.loggers.items():
         log = logger.FindLog(context)
         logs[name] = log.data().T.copy()
-        logs.setdefault("time", log.sample_times().copy())
+        key = "time" if md.log_periods[name] == LOG_PERIOD_S else f"{name}_time"
+        logs.setdefault(key, log.sample_times().copy())
     state = copy.deepcopy(md.supervisor.state(supervisor_context))
     if state.log[-1][2] is None:
         state.log[-1][2] = context.get_time()
@@ -101,57 +103,39 @@ def simulate_mission(md: MissionDiagram, *, progress=None, meshcat=None,
                       divergence=report.get("divergence"), wall_time_s=wall, sim_time_s=context.get_time())
 
 
-def _phase_mask(time_s, phases, names):
-    mask = np.zeros(len(time_s), dtype=bool)
-    for name, start, end in phases:
-        if name in names:
-            mask |= (time_s >= start) & (time_s <= end)
-    return mask
-
-
-def arm_points_in_m(md: MissionDiagram, logs: dict, stride: int = 1):
-    """End-effector and arm-CoG positions in the arm-base frame m over the log (true
-    states, the plant's kinematics), m."""
-    plant, am = md.am.plant, md.am
-    context = plant.CreateDefaultContext()
-    p_mE, p_mCoG = [], []
-    for fuselage, arm in zip(logs["fuselage_state"][::stride], logs["arm_state"][::stride]):
-        plant.SetPositionsAndVelocities(context, am.airframe, fuselage)
-        plant.SetPositionsAndVelocities(context, am.arm, arm)
-        X_mW = plant.CalcRelativeTransform(context, am.frame_m, plant.world_frame())
-        p_mE.append(plant.CalcRelativeTransform(context, am.frame_m, am.frame_E).translation())
-        p_mCoG.append(X_mW @ am.arm_cog_W(context))
-    return np.array(p_mE), np.array(p_mCoG)
-
-
-def mission_summary(md: MissionDiagram, run: MissionRun) -> dict:
-    """The figures of a mission run (summary.json)."""
+def mission_summary(md: MissionDiagram, run: MissionRun, kin: TrueKinematics | None = None) -> dict:
+    """The figures of a mission run (summary.json). True figures come from the logged
+    plant states (``kin``, computed here when not given); ``*_estimated_*`` ones from
+    what the controllers saw; ``estimator``: the estimators' errors against truth;
+    ``paper_checks``: the paper's sec. V observations measured on this run."""
     logs, state = run.logs, run.supervisor_state
     t = logs["time"]
     phases = [(name, float(start), float(end)) for name, start, end in state.log]
-    reaching = _phase_mask(t, phases, ("grasp",))
-    working = _phase_mask(t, phases, ("grasp", "pull"))
-    hovering = _phase_mask(t, phases, ("hover_close", "grasp", "pull"))
-    pulling = _phase_mask(t, phases, ("pull",))
-
-    def rms(values, mask):
-        return float(np.sqrt(np.mean(values[mask] ** 2))) if mask.any() else None
-
+    kin = kin if kin is not None else TrueKinematics(md, logs)
+    working = phase_mask(t, phases, ("grasp", "pull"))
+    hovering = phase_mask(t, phases, ("hover_close", "grasp", "pull"))
+    pulling = phase_mask(t, phases, ("pull",))
     grasp_force = np.linalg.norm(logs["grasp_force"], axis=1)
-    ee_error = np.linalg.norm(logs["ee_position_error"], axis=1)
     deviation = np.linalg.norm(logs["fuselage_state"][:, 3:6] - logs["position_target"], axis=1)
+    impedance = md.scenario.impedance
+    n_H = np.asarray(impedance.plane_normal_H, float) / np.linalg.norm(impedance.plane_normal_H)
+    p_HCoG = kin.p_Hm + kin.p_mCoG @ kin.R_Hm.T
+    cog_to_plane = (p_HCoG - np.asarray(impedance.plane_point_H_m, float)) @ n_H
+    wall = wall_metrics(md, logs, phases, kin)
     return dict(
         completed=bool(run.completed), phases=[dict(name=n, t_start=s, t_end=e) for n, s, e in phases],
         grasped=bool(state.grasped), pole_extracted=bool(state.extracted),
+        pole_extracted_true=bool(logs["pole_state"][-1, 0] > md.scenario.scene.insertion_depth_m),
+        grasp_retries=int(state.grasp_retries),
         max_interaction_force_N=float(grasp_force.max()) if len(grasp_force) else 0.0,
         max_interaction_force_during_pull_N=float(grasp_force[pulling].max()) if pulling.any() else 0.0,
         breakaway_force_N=md.mission.scenario.scene.breakaway_force_N,
-        max_ft_force_change_N=float(state.max_force),
-        # While reaching for the grasp point (in the pull the impedance spring stretches
-        # on purpose to build the pulling force).
-        ee_tracking_error_rms_m=rms(ee_error, reaching),
+        max_ft_force_change_estimated_N=float(state.max_force),
+        **tracking_metrics(md, logs, phases, kin),
         helicopter_position_deviation_rms_m=rms(deviation, hovering),
-        cog_deviation_rms_m=rms(logs["cog_distance"][:, 0], working),
+        cog_deviation_rms_m=rms(cog_to_plane, working),
+        cog_deviation_estimated_rms_m=rms(logs["cog_distance_estimated"][:, 0], working),
+        estimator=estimator_metrics(logs, phases), **wall, paper_checks=paper_checks(md, logs, phases, kin, wall),
         abort_reason=state.reason, divergence=run.divergence,
         sim_time_s=float(run.sim_time_s), wall_time_s=float(run.wall_time_s),
         real_time_factor=float(run.sim_time_s / run.wall_time_s) if run.wall_time_s > 0 else None,
@@ -170,10 +154,10 @@ def run_mission(mission: MissionScenario, out, *, replay: bool = True, progress=
         meshcat = StartMeshcat()
     md = make_mission_diagram(mission, meshcat=meshcat)
     run = simulate_mission(md, progress=progress, meshcat=meshcat)
-    summary = mission_summary(md, run)
-    p_mE, p_mCoG = arm_points_in_m(md, run.logs)
-    np.savez_compressed(out / "log.npz", p_mE=p_mE, p_mCoG=p_mCoG, **run.logs)
-    plot_mission(run.logs, p_mE, p_mCoG, summary["phases"], out)
+    kin = TrueKinematics(md, run.logs)
+    summary = mission_summary(md, run, kin)
+    np.savez_compressed(out / "log.npz", p_mE=kin.p_mE, p_mCoG=kin.p_mCoG, p_WE=kin.p_WE, **run.logs)
+    plot_mission(run.logs, kin.p_mE, kin.p_mCoG, summary, out)
     if meshcat is not None:
         (out / "replay.html").write_text(meshcat.StaticHtml())
     (out / "summary.json").write_text(json.dumps(summary, indent=2))

@@ -8,6 +8,7 @@ schema=MissionScenario)``).
 from dataclasses import dataclass, field
 
 from ..config import ControllerRates, Scenario, check_finite_vector, check_positive, fail
+from ..sensors.estimation import NavigationFilterConfig, TargetTrackerConfig
 from ..sensors.realistic import SensorsConfig
 
 # The supervisor's phases, in the order of a successful mission, then the abort.
@@ -41,6 +42,22 @@ class MissionConfig:
     arrive_speed_m_s: float = 0.15
     grasp_tolerance_m: float = 0.02
     settle_time_s: float = 2.0
+    # Time the gripper takes to close, s.
+    gripper_close_s: float = 0.5
+    # Extraction, from measurements: the tcp has risen by the pole's insertion depth plus
+    # this margin since the gripper closed, m, and the interaction force has stayed below
+    # release_force_N for release_time_s. 20 N lies between the pole's weight (1.06 kg:
+    # 10.4 N) and what the fixing holds it with while it slides (15 N friction + weight).
+    extraction_margin_m: float = 0.03
+    release_force_N: float = 20.0
+    release_time_s: float = 0.2
+    # The protection wall (paper sec. V, Fig. 8: the arm "reached a virtual protection wall
+    # and slid on it"): a plane in m, normal to the pull, this far along the pull beyond
+    # the point where the pole leaves its fixing, m; so the pull's follow-through and the
+    # retreat meet it. It sets impedance.wall (enabled, normal_m, offset_m) unless
+    # wall_from_mission is false, when impedance.wall is used as given.
+    wall_from_mission: bool = True
+    wall_clearance_m: float = 0.05
     # Abort when the F/T force exceeds this, N (LWR payload class).
     max_interaction_force_N: float = 250.0
     # Timeout of every phase, s.
@@ -51,12 +68,12 @@ class MissionConfig:
     def validate(self, path: str = "mission") -> None:
         for name in ("start_offset_m", "area_offset_m"):
             check_finite_vector(f"{path}.{name}", getattr(self, name), 3)
-        for name in ("standoff_m",):
+        for name in ("standoff_m", "wall_clearance_m"):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
         for name in ("cruise_speed_m_s", "approach_speed_m_s", "reach_speed_m_s", "pull_speed_m_s",
                      "pull_height_m", "retreat_height_m", "arrive_tolerance_m", "arrive_speed_m_s",
                      "grasp_tolerance_m", "settle_time_s", "max_interaction_force_N", "phase_timeout_s",
-                     "period_s"):
+                     "period_s", "gripper_close_s", "extraction_margin_m", "release_force_N", "release_time_s"):
             check_positive(f"{path}.{name}", getattr(self, name))
 
 
@@ -68,6 +85,9 @@ class MissionScenario:
     sensors: SensorsConfig = field(default_factory=lambda: _mission_sensors())
     mission: MissionConfig = field(default_factory=MissionConfig)
     controller_rates: ControllerRates = field(default_factory=ControllerRates)
+    # The navigation filter (INS/GPS) and the target tracker (vision, relative).
+    estimator: NavigationFilterConfig = field(default_factory=NavigationFilterConfig)
+    tracker: TargetTrackerConfig = field(default_factory=TargetTrackerConfig)
     # Simulated time limit of the whole mission, s.
     duration_s: float = 120.0
 
@@ -77,9 +97,14 @@ class MissionScenario:
             fail("scenario.scene.enabled", "the mission needs the pole scene (true)")
         if self.scenario.coupling == "none":
             fail("scenario.coupling", "the mission needs the impedance controller (a coupling mode)")
+        if self.scenario.impedance.target_frame != "base":
+            fail("scenario.impedance.target_frame", "the mission's arm reaches relative to the helicopter "
+                 "(vision): it must be \"base\"")
         self.sensors.validate("sensors")
         self.mission.validate("mission")
         self.controller_rates.validate("controller_rates")
+        self.estimator.validate("estimator")
+        self.tracker.validate("tracker")
         check_positive("duration_s", self.duration_s)
         return self
 
@@ -97,6 +122,11 @@ def _mission_defaults() -> Scenario:
     scenario.scene.enabled = True
     # The arm reaches forward-down, under the nose camera (the hover default hangs aft).
     scenario.arm.q0_rad = [0.0, -0.6, 0.0, 1.2, 0.0, -0.9, 0.0]
-    # The paper's experiment: CoG kept in a plane by the null space (sec. V, Fig. 7).
-    scenario.coupling = "kinematic"
+    # The paper's kinematic coupling (CoG kept in a plane by the null space, sec. III and
+    # V, Fig. 7) and its dynamical coupling (C, sec. IV: the measured wrench fed to the
+    # rotor, the force to the lift): without C the helicopter sinks ~0.2 m under the pull
+    # and the tcp meets the protection wall before the pole is out.
+    scenario.coupling = "full"
+    # The arm reaches relative to the helicopter, with vision (paper sec. III).
+    scenario.impedance.target_frame = "base"
     return scenario

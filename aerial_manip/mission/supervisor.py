@@ -4,6 +4,12 @@ GPS navigation to the target area → vision tracking on → approach → hover 
 grasp → pull the jammed pole out → retreat → done, with guards and timeouts per phase
 and an abort path (tracking lost, excessive force, timeout) that opens the gripper,
 folds the arm back and hovers in place.
+
+It reads measurements and estimates only: the navigation filter's fuselage state, the
+target tracker's grasp point relative to the helicopter, the measured tcp (from the LWR's
+joint sensors) and the F/T sensor. The arm's target is given relative to the arm base m
+(``target_frame: base``): while reaching and pulling, only vision, the joint sensors and the
+attitude enter the arm's loop, not the GPS position.
 """
 
 from __future__ import annotations
@@ -17,8 +23,10 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
 from ..control.impedance import EE_TARGET_SIZE, ee_target_vector
-from ..frames import FUSELAGE_STATE_SIZE, rotation_WH, rpy_from_rotation
+from ..frames import FUSELAGE_STATE_SIZE, cross3, rotation_WH, rpy_from_rotation
 from .scenario import PHASES, MissionConfig
+
+_UP_W = np.array([0.0, 0.0, 1.0])
 
 
 @dataclass
@@ -33,27 +41,37 @@ class SupervisorState:
     # The helicopter's position target (W, m) and its value at the previous update.
     heli_target: np.ndarray = field(default_factory=lambda: np.zeros(3))
     last_heli_target: np.ndarray | None = None
-    # The end-effector target (12, see ee_target_vector) once it is held in W; before,
-    # the target is the ready pose carried with the fuselage.
-    ee_target: np.ndarray | None = None
-    ee_world: bool = False
     # Gripper closing command (0 open … 1 closed) and the vision switch (0/1).
     grasp: float = 0.0
     vision: float = 0.0
-    # The grasp point as vision places it in W (mean of the frames while closing in), m.
+    # The grasp point as vision places it in W (mean of the frames while closing in), m:
+    # the helicopter's goal; the arm reaches relative to the tracked point instead.
     grasp_samples: list = field(default_factory=list)
     grasp_W: np.ndarray | None = None
-    # Since when the current phase's settling condition holds, s (None: not yet).
+    # Since when the current phase's settling (or release) condition holds, s.
     settled_since: float | None = None
-    # F/T force at the end of the free hover (the interaction baseline), N, in m.
+    # Reaching: the tcp target = the tracked grasp point + this offset (W, m), which
+    # shrinks at the reach speed; None before the reach.
+    reach_offset_W: np.ndarray | None = None
+    # The arm's target in m when it is not tied to the grasp point (pull, retreat), m.
+    ee_target_m: np.ndarray | None = None
+    # F/T force of the free hover (the interaction baseline), N, in m.
     ft_baseline: np.ndarray | None = None
     # Largest interaction force (|F/T force − baseline|) while grasping and pulling, N.
     max_force: float = 0.0
-    # The end-effector target where the pull started, and the retreat's goal (W, m).
-    pulled_from: np.ndarray | None = None
+    # The pull, relative to the fixing (fixed in W, tracked by vision): the tcp's offset
+    # from it when the gripper closed (W axes, m) and the distance the target has
+    # travelled up from there, m.
+    pull_offset_W: np.ndarray | None = None
+    pull_travel_m: float = 0.0
+    # Measured rise of the tcp relative to the fixing since the gripper closed, m (the
+    # extraction guard: vision and joints).
+    pull_displacement_m: float = 0.0
     retreat_goal: np.ndarray | None = None
     # Where the helicopter holds after an abort (W, m).
     abort_hold: np.ndarray | None = None
+    # Gripper closings that lost the grasp point before they completed.
+    grasp_retries: int = 0
     reason: str | None = None
     grasped: bool = False
     extracted: bool = False
@@ -72,7 +90,15 @@ class _Measured:
 
     time: float
     fuselage_state: np.ndarray
+    # The tracked grasp point in H (m), its rate (m/s, in H), and whether it is fresh;
+    # the tracked fixing likewise.
+    p_HT: np.ndarray
+    v_HT: np.ndarray
     tracking: bool
+    p_HF: np.ndarray
+    fixing_tracking: bool
+    # The measured tcp in m (m), and the F/T interaction force (N).
+    p_mE: np.ndarray
     interaction_N: float
 
     @property
@@ -83,28 +109,45 @@ class _Measured:
     def speed(self) -> float:
         return float(np.linalg.norm(self.fuselage_state[9:12]))
 
+    @property
+    def R_WH(self) -> np.ndarray:
+        return rotation_WH(self.fuselage_state[0:3])
+
 
 class MissionSupervisor(LeafSystem):
     """The phase machine (a discrete update every ``period_s``; float, simulation only).
 
-    Inputs: ``fuselage_state`` (measured, 12), ``p_CT`` / ``tracking`` (vision),
-    ``X_WC`` (camera pose used to place the measured target in W, 6), ``ee_position_error``
-    (3, from the impedance controller), ``ft_wrench`` (6, measured), ``pole_state`` (2,
-    for the extraction check). Outputs: ``position_target`` (3), ``yaw_target`` (1),
-    ``ee_target`` (12), ``grasp`` (1), ``vision_enabled`` (1), ``phase`` (1, index in PHASES).
-    The abstract state is a ``SupervisorState`` (``supervisor.state(context)``).
+    Inputs (measurements and estimates only): ``fuselage_state`` (12, the navigation
+    filter's), ``p_HT`` / ``v_HT`` / ``target_valid`` (the target tracker's grasp point
+    in H) and ``p_HF`` / ``v_HF`` / ``fixing_valid`` (its fixing's top), ``ee_position_m``
+    (3, the tcp in m from the joint sensors), ``ft_wrench`` (6, the F/T sensor). Outputs: ``position_target`` (3, W), ``yaw_target`` (1),
+    ``ee_target`` (12, in the arm base frame m: the impedance controller runs with
+    ``target_frame: base``), ``grasp`` (1), ``vision_enabled`` (1), ``phase`` (1, index
+    in PHASES). The abstract state is a ``SupervisorState`` (``supervisor.state(context)``).
+
+    While reaching, the tcp target is the tracked grasp point plus an offset fixed in W
+    that shrinks at ``reach_speed_m_s`` (so the arm keeps the tcp on the pole's world
+    position while the helicopter moves); the ``ee_target`` output is recomputed from the
+    tracker at every evaluation (the arm's rate), the offset at every update. The pull
+    moves the tcp target up from where the gripper closed, relative to the tracked
+    fixing (so the helicopter sinking under the load does not shorten the pull). The pole
+    is taken as extracted when the tcp has risen relative to the fixing by
+    ``insertion_depth_m + extraction_margin_m`` (measured: joints, vision) and the
+    interaction force has stayed below ``release_force_N`` for ``release_time_s``.
 
     .. pydrake_system::
 
         name: MissionSupervisor
         input_ports:
         - fuselage_state
-        - p_CT
-        - tracking
-        - X_WC
-        - ee_position_error
+        - p_HT
+        - v_HT
+        - target_valid
+        - p_HF
+        - v_HF
+        - fixing_valid
+        - ee_position_m
         - ft_wrench
-        - pole_state
         output_ports:
         - position_target
         - yaw_target
@@ -114,30 +157,32 @@ class MissionSupervisor(LeafSystem):
         - phase
     """
 
-    def __init__(self, config: MissionConfig, *, hover_point_W, ready_tcp_H: RigidTransform,
+    def __init__(self, config: MissionConfig, *, hover_point_W, ready_tcp_H: RigidTransform, X_Hm: RigidTransform,
                  insertion_depth_m: float, yaw: float = 0.0):
         super().__init__()
         self._c = config
         self._hover_point = np.asarray(hover_point_W, float)
-        self._R_H_tcp = ready_tcp_H.rotation().matrix()
         self._p_H_tcp = ready_tcp_H.translation()
+        self._R_Hm, self._p_Hm = X_Hm.rotation().matrix(), X_Hm.translation()
+        X_m_tcp = X_Hm.inverse() @ ready_tcp_H
+        self._ready_m = ee_target_vector(X_m_tcp.translation(), rpy_from_rotation(X_m_tcp.rotation().matrix()))
         self._depth = insertion_depth_m
         self._yaw = yaw
-        ports = dict(fuselage_state=FUSELAGE_STATE_SIZE, p_CT=3, tracking=1, X_WC=6, ee_position_error=3,
-                     ft_wrench=6, pole_state=2)
+        ports = dict(fuselage_state=FUSELAGE_STATE_SIZE, p_HT=3, v_HT=3, target_valid=1, p_HF=3, v_HF=3,
+                     fixing_valid=1, ee_position_m=3, ft_wrench=6)
         self._in = {name: self.DeclareVectorInputPort(name, size) for name, size in ports.items()}
         initial = SupervisorState(heli_target=self.start_position())
         self._state_index = self.DeclareAbstractState(AbstractValue.Make(initial))
         self.DeclarePeriodicUnrestrictedUpdateEvent(config.period_s, 0.0, self._update)
-        # Outputs depend on the state only (the ready pose also on the fuselage): no
-        # algebraic loops through the controllers it commands.
+        # Outputs depend on the state (the reaching target also on the tracker and the
+        # attitude): no algebraic loops through the controllers it commands.
         state = {self.all_state_ticket()}
         self.DeclareVectorOutputPort("position_target", 3, lambda c, o: o.SetFromVector(self.state(c).heli_target),
                                      prerequisites_of_calc=state)
         self.DeclareVectorOutputPort("yaw_target", 1, lambda c, o: o.SetFromVector([self._yaw]),
                                      prerequisites_of_calc={self.nothing_ticket()})
-        self.DeclareVectorOutputPort("ee_target", EE_TARGET_SIZE, self._calc_ee_target,
-                                     prerequisites_of_calc=state | {self._in["fuselage_state"].ticket()})
+        self.DeclareVectorOutputPort("ee_target", EE_TARGET_SIZE, self._calc_ee_target, prerequisites_of_calc=state | {
+            self._in[name].ticket() for name in ("fuselage_state", "p_HT", "v_HT", "p_HF", "v_HF")})
         self.DeclareVectorOutputPort("grasp", 1, lambda c, o: o.SetFromVector([self.state(c).grasp]),
                                      prerequisites_of_calc=state)
         self.DeclareVectorOutputPort("vision_enabled", 1, lambda c, o: o.SetFromVector([self.state(c).vision]),
@@ -149,39 +194,71 @@ class MissionSupervisor(LeafSystem):
         """Where the flight starts (W, m)."""
         return self._hover_point + np.asarray(self._c.start_offset_m, float)
 
+    @property
+    def ready_target_m(self) -> np.ndarray:
+        """The ready pose's ``ee_target`` in m (12): the arm folded to its initial pose."""
+        return self._ready_m.copy()
+
     def state(self, context) -> SupervisorState:
         """The supervisor's state in its ``context`` (``GetMyContextFromRoot`` of a root)."""
         return context.get_abstract_state(int(self._state_index)).get_value()
 
-    def ready_target(self, fuselage_state) -> np.ndarray:
-        """The end-effector target of the ready pose carried with the fuselage (12)."""
+    # -- frames -----------------------------------------------------------------------
+    def _H_to_m(self, p_H) -> np.ndarray:
+        return self._R_Hm.T @ (p_H - self._p_Hm)
+
+    def _relative_target_m(self, fuselage_state, p_H, v_H, offset_W, rate_W=np.zeros(3)) -> np.ndarray:
+        """The tcp target in m at ``offset_W`` (W axes) from a tracked point fixed in W
+        (``p_H``, its rate ``v_H``, in H), the offset changing at ``rate_W``; the rate is
+        relative to m."""
         R_WH = rotation_WH(fuselage_state[0:3])
-        return ee_target_vector(fuselage_state[3:6] + R_WH @ self._p_H_tcp, rpy_from_rotation(R_WH @ self._R_H_tcp))
+        offset_H = R_WH.T @ offset_W
+        u = R_WH.T @ fuselage_state[6:9]
+        target = self._ready_m.copy()
+        target[0:3] = self._H_to_m(p_H + offset_H)
+        target[6:9] = self._R_Hm.T @ (v_H - cross3(u, offset_H) + R_WH.T @ rate_W)
+        return target
+
+    def _pull_offset_W(self, s: SupervisorState) -> np.ndarray:
+        return s.pull_offset_W + s.pull_travel_m * _UP_W
 
     def _calc_ee_target(self, context, output):
         s = self.state(context)
-        if s.ee_target is not None and s.ee_world:
-            output.SetFromVector(s.ee_target)
+        x = self._in["fuselage_state"].Eval(context)
+        if s.phase == "grasp" and s.reach_offset_W is not None and s.grasp < 1.0:
+            output.SetFromVector(self._relative_target_m(x, self._in["p_HT"].Eval(context),
+                                                         self._in["v_HT"].Eval(context), s.reach_offset_W))
+        elif s.phase == "pull" and s.pull_offset_W is not None:
+            rate = _UP_W * (self._c.pull_speed_m_s if s.pull_travel_m < self._c.pull_height_m else 0.0)
+            output.SetFromVector(self._relative_target_m(x, self._in["p_HF"].Eval(context),
+                                                         self._in["v_HF"].Eval(context), self._pull_offset_W(s), rate))
+        elif s.ee_target_m is not None and s.phase not in ("abort",):
+            output.SetFromVector(s.ee_target_m)
         else:
-            output.SetFromVector(self.ready_target(self._in["fuselage_state"].Eval(context)))
+            output.SetFromVector(self._ready_m)
 
     # -- the phase machine ------------------------------------------------------------
-    def _update(self, context, state):
-        s = copy.deepcopy(self.state(context))
-        x = self._in["fuselage_state"].Eval(context)
+    def _measure(self, context, s: SupervisorState) -> _Measured:
         # Interaction force: the F/T force change since the arm hovered free (its own weight
         # and the ready pose's statics are the baseline), N.
         force_m = self._in["ft_wrench"].Eval(context)[3:]
         if s.phase in ("navigate", "tracking_on", "approach", "hover_close"):
             s.ft_baseline = force_m.copy()
-        interaction = float(np.linalg.norm(force_m - s.ft_baseline))
+        return _Measured(time=context.get_time(), fuselage_state=self._in["fuselage_state"].Eval(context).copy(),
+                         p_HT=self._in["p_HT"].Eval(context).copy(), v_HT=self._in["v_HT"].Eval(context).copy(),
+                         tracking=self._in["target_valid"].Eval(context)[0] > 0.5,
+                         p_HF=self._in["p_HF"].Eval(context).copy(),
+                         fixing_tracking=self._in["fixing_valid"].Eval(context)[0] > 0.5,
+                         p_mE=self._in["ee_position_m"].Eval(context).copy(),
+                         interaction_N=float(np.linalg.norm(force_m - s.ft_baseline)))
+
+    def _update(self, context, state):
+        s = copy.deepcopy(self.state(context))
+        m = self._measure(context, s)
         if s.phase in ("grasp", "pull"):
-            s.max_force = max(s.max_force, interaction)
-        m = _Measured(time=context.get_time(), fuselage_state=x,
-                      tracking=self._in["tracking"].Eval(context)[0] > 0.5, interaction_N=interaction)
+            s.max_force = max(s.max_force, m.interaction_N)
         self._check_guards(s, m)
-        handler = getattr(self, f"_phase_{s.phase}")
-        handler(context, s, m)
+        getattr(self, f"_phase_{s.phase}")(s, m)
         s.last_heli_target = s.heli_target.copy()
         state.get_mutable_abstract_state(int(self._state_index)).set_value(s)
 
@@ -206,94 +283,102 @@ class MissionSupervisor(LeafSystem):
             self._go(s, m.time, "abort", f"{phase}: timeout after {c.phase_timeout_s:.0f} s")
         elif phase in ("approach", "hover_close", "grasp") and not m.tracking:
             self._go(s, m.time, "abort", f"{phase}: vision tracking lost")
+        elif phase == "pull" and not m.fixing_tracking:
+            self._go(s, m.time, "abort", "pull: vision lost the fixing")
         elif phase in ("grasp", "pull") and m.interaction_N > c.max_interaction_force_N:
             self._go(s, m.time, "abort", f"{phase}: interaction force {m.interaction_N:.0f} N > "
                                          f"{c.max_interaction_force_N:.0f} N")
 
-    def _phase_navigate(self, context, s: SupervisorState, m: _Measured) -> None:
+    def _phase_navigate(self, s: SupervisorState, m: _Measured) -> None:
         c = self._c
         area = self._hover_point + np.asarray(c.area_offset_m)
         s.heli_target = move_toward(s.heli_target, area, c.cruise_speed_m_s * c.period_s)
         if self._arrived(m, area):
             self._go(s, m.time, "tracking_on")
 
-    def _phase_tracking_on(self, context, s: SupervisorState, m: _Measured) -> None:
+    def _phase_tracking_on(self, s: SupervisorState, m: _Measured) -> None:
         s.vision = 1.0
         if m.tracking:
             s.settled_since = s.settled_since if s.settled_since is not None else m.time
             if m.time - s.settled_since > 0.5:
                 self._go(s, m.time, "approach")
 
-    def _grasp_point_seen(self, context, s: SupervisorState) -> None:
-        """Updates ``grasp_W``, where vision places the grasp point in W: the mean of the
-        frames while closing in and hovering (vision noise ~1 cm), held afterwards."""
-        if s.phase not in ("approach", "hover_close"):
-            return
-        X_WC = self._in["X_WC"].Eval(context)
-        p_W = X_WC[3:6] + rotation_WH(X_WC[0:3]) @ self._in["p_CT"].Eval(context)
+    def _grasp_point_seen(self, s: SupervisorState, m: _Measured) -> None:
+        """``grasp_W``, where the tracked grasp point is in W by the navigation estimate:
+        the mean over the approach and the close hover (the helicopter's goal)."""
+        p_W = m.position + m.R_WH @ m.p_HT
         s.grasp_samples = s.grasp_samples[-100:] + [p_W]
         s.grasp_W = np.mean(s.grasp_samples, axis=0)
 
     def _hover_goal(self, s: SupervisorState) -> np.ndarray:
         return s.grasp_W - self._p_H_tcp + np.array([0.0, 0.0, self._c.standoff_m])
 
-    def _phase_approach(self, context, s: SupervisorState, m: _Measured) -> None:
+    def _phase_approach(self, s: SupervisorState, m: _Measured) -> None:
         c = self._c
-        self._grasp_point_seen(context, s)
+        self._grasp_point_seen(s, m)
         goal = self._hover_goal(s)
         s.heli_target = move_toward(s.heli_target, goal, c.approach_speed_m_s * c.period_s)
         if self._arrived(m, goal):
             self._go(s, m.time, "hover_close")
 
-    def _phase_hover_close(self, context, s: SupervisorState, m: _Measured) -> None:
-        self._grasp_point_seen(context, s)
+    def _phase_hover_close(self, s: SupervisorState, m: _Measured) -> None:
+        self._grasp_point_seen(s, m)
         s.settled_since = s.settled_since if s.settled_since is not None else m.time
         if m.time - s.settled_since > self._c.settle_time_s:
-            s.ee_target = self.ready_target(m.fuselage_state)
-            s.ee_world = True
+            # Reach from where the ready pose puts the tcp, relative to the grasp point.
+            p_H_ready = self._p_Hm + self._R_Hm @ self._ready_m[0:3]
+            s.reach_offset_W = m.R_WH @ (p_H_ready - m.p_HT)
             self._go(s, m.time, "grasp")
 
-    def _phase_grasp(self, context, s: SupervisorState, m: _Measured) -> None:
+    def _phase_grasp(self, s: SupervisorState, m: _Measured) -> None:
         c = self._c
-        target = s.ee_target.copy()
-        target[0:3] = move_toward(target[0:3], s.grasp_W, c.reach_speed_m_s * c.period_s)
-        s.ee_target = target
-        tcp = target[0:3] - self._in["ee_position_error"].Eval(context)
-        if np.linalg.norm(tcp - s.grasp_W) < c.grasp_tolerance_m:
-            s.grasp = min(1.0, s.grasp + c.period_s / 0.5)  # close over 0.5 s
-            if s.grasp >= 1.0:
-                s.grasped = True
-                s.pulled_from = target[0:3].copy()
-                self._go(s, m.time, "pull")
+        s.reach_offset_W = move_toward(s.reach_offset_W, np.zeros(3), c.reach_speed_m_s * c.period_s)
+        p_HE = self._p_Hm + self._R_Hm @ m.p_mE
+        miss = float(np.linalg.norm(p_HE - m.p_HT))
+        if miss < c.grasp_tolerance_m and not s.reach_offset_W.any():
+            s.grasp = min(1.0, s.grasp + c.period_s / c.gripper_close_s)
+        elif s.grasp > 0.0 and miss > 2.0 * c.grasp_tolerance_m:
+            s.grasp = 0.0  # the grasp point slipped away before the fingers closed: again
+            s.grasp_retries += 1
+        if s.grasp >= 1.0 and m.fixing_tracking:
+            s.grasped = True
+            s.pull_offset_W = m.R_WH @ (p_HE - m.p_HF)
+            s.ee_target_m = self._ready_m.copy()
+            s.ee_target_m[0:3] = m.p_mE
+            self._go(s, m.time, "pull")
 
-    def _phase_pull(self, context, s: SupervisorState, m: _Measured) -> None:
+    def _phase_pull(self, s: SupervisorState, m: _Measured) -> None:
         c = self._c
-        target = s.ee_target.copy()
-        top = s.pulled_from + np.array([0.0, 0.0, c.pull_height_m])
-        target[0:3] = move_toward(target[0:3], top, c.pull_speed_m_s * c.period_s)
-        s.ee_target = target
-        if self._in["pole_state"].Eval(context)[0] > self._depth:
-            s.extracted = True
-            s.retreat_goal = m.position + np.array([0.0, 0.0, c.retreat_height_m])
-            self._go(s, m.time, "retreat")
+        s.pull_travel_m = min(c.pull_height_m, s.pull_travel_m + c.pull_speed_m_s * c.period_s)
+        p_HE = self._p_Hm + self._R_Hm @ m.p_mE
+        s.pull_displacement_m = float((m.R_WH @ (p_HE - m.p_HF))[2] - s.pull_offset_W[2])
+        s.ee_target_m = self._relative_target_m(m.fuselage_state, m.p_HF, np.zeros(3), self._pull_offset_W(s))
+        s.ee_target_m[6:9] = 0.0
+        free = m.interaction_N < c.release_force_N and s.pull_displacement_m > self._depth + c.extraction_margin_m
+        if free:
+            s.settled_since = s.settled_since if s.settled_since is not None else m.time
+            if m.time - s.settled_since >= c.release_time_s:
+                s.extracted = True
+                s.retreat_goal = m.position + np.array([0.0, 0.0, c.retreat_height_m])
+                self._go(s, m.time, "retreat")
+        else:
+            s.settled_since = None
 
-    def _phase_retreat(self, context, s: SupervisorState, m: _Measured) -> None:
+    def _phase_retreat(self, s: SupervisorState, m: _Measured) -> None:
         c = self._c
         s.heli_target = move_toward(s.heli_target, s.retreat_goal, c.approach_speed_m_s * c.period_s)
         # Carry the pole back to the ready pose, smoothly (no step in the arm's target).
-        target = s.ee_target.copy()
-        target[0:3] = move_toward(target[0:3], self.ready_target(m.fuselage_state)[0:3], c.reach_speed_m_s * c.period_s)
-        previous = s.last_heli_target if s.last_heli_target is not None else s.heli_target
-        target[0:3] += s.heli_target - previous
-        s.ee_target = target
+        target = s.ee_target_m.copy()
+        target[0:3] = move_toward(target[0:3], self._ready_m[0:3], c.reach_speed_m_s * c.period_s)
+        s.ee_target_m = target
         if self._arrived(m, s.retreat_goal):
             self._go(s, m.time, "done")
 
-    def _phase_abort(self, context, s: SupervisorState, m: _Measured) -> None:
-        s.grasp, s.ee_world = 0.0, False
+    def _phase_abort(self, s: SupervisorState, m: _Measured) -> None:
+        s.grasp = 0.0
         if s.abort_hold is None:
             s.abort_hold = m.position.copy()
         s.heli_target = s.abort_hold
 
-    def _phase_done(self, context, s: SupervisorState, m: _Measured) -> None:
+    def _phase_done(self, s: SupervisorState, m: _Measured) -> None:
         pass

@@ -1,41 +1,532 @@
-"""State estimation: the measurements turned into the state the controllers use.
+"""State estimation: the measurements turned into the states the controllers use.
 
-Simulation diagrams only (float ``LeafSystem``s fed by the realistic sensors).
+``NavigationFilter``: the helicopter's INS/GPS filter (error-state EKF), whose output is
+the fuselage state every helicopter controller, the arm's gravity compensation and the
+supervisor read. ``TargetTracker``: the grasp point relative to the helicopter, from the
+camera tracker's frames propagated with the inertial motion between them. Both are
+float ``LeafSystem``s for simulation diagrams (the analysis diagrams use the true state).
 """
 
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ..frames import FUSELAGE_STATE_SIZE, rotation_WH
+from ..config import check_positive
+from ..frames import (FUSELAGE_STATE_SIZE, euler_rate_matrix, rotation_WH, rpy_from_rotation, skew, so3_exp,
+                      so3_log)
+from .realistic import GpsConfig, ImuConfig, VisionConfig, split_latency
+
+# Error state of the navigation filter: δp (W, m), δv (W, m/s), δθ (body frame H, rad),
+# δb_g (rad/s), δb_a (m/s²).
+ERROR_STATE_NAMES = ("p_x", "p_y", "p_z", "v_x", "v_y", "v_z", "theta_x", "theta_y", "theta_z",
+                     "b_g_x", "b_g_y", "b_g_z", "b_a_x", "b_a_y", "b_a_z")
+N_ERROR = len(ERROR_STATE_NAMES)
+_P, _V, _TH, _BG, _BA = (slice(3 * i, 3 * i + 3) for i in range(5))
+# The nominal state vector: [t, p (3), v (3), R_WH (9, row-major), b_g (3), b_a (3)].
+N_NOMINAL = 22
+# One IMU sample as the filter keeps it: [body rates (3), specific force (3), rpy (3)].
+N_IMU = 9
 
 
-class FuselageStateEstimate(LeafSystem):
-    """The measured fuselage state ``[rpy, p_WH, w_WH_W, v_WH_W]`` (12) stacked from the
-    IMU (attitude, rad; body rates in H, rad/s) and the GPS (position, m; velocity, m/s,
-    in W), sample by sample, without filtering.
+@dataclass
+class NavigationFilterConfig:
+    """Tuning of the INS/GPS filter. The measurement noises are the sensors' own
+    (``sensors.imu``, ``sensors.gps``: the filter knows their datasheets); these are the
+    filter's choices beyond them."""
+
+    # Random walk of the gyro bias, rad/s/√s: the MTi's in-run bias stability
+    # (~10 °/h = 5e-5 rad/s) reached over minutes.
+    gyro_bias_walk_rad_s_sqrt_s: float = 1e-5
+    # Random walk of the accelerometer bias, m/s²/√s (in-run stability 15 µg).
+    accel_bias_walk_m_s2_sqrt_s: float = 1e-4
+    # Inflation of the IMU noise in the process model, 1 (covers the sampling of a
+    # moving fuselage at 200 Hz: the filter integrates held samples).
+    process_noise_scale: float = 1.5
+    # Initial standard deviations: position, m; velocity, m/s; attitude, rad (the first
+    # GPS fix and AHRS attitude set the state, these their uncertainty).
+    initial_position_std_m: float = 0.05
+    initial_velocity_std_m_s: float = 0.1
+    initial_attitude_std_rad: float = 0.01
+    # Use the AHRS attitude (its roll-pitch-yaw output) as a measurement at every IMU
+    # sample; without it, yaw is unobservable in a still hover.
+    attitude_measurement: bool = True
+
+    def validate(self, path: str = "estimator") -> None:
+        for name in ("gyro_bias_walk_rad_s_sqrt_s", "accel_bias_walk_m_s2_sqrt_s"):
+            check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
+        for name in ("process_noise_scale", "initial_position_std_m", "initial_velocity_std_m_s",
+                     "initial_attitude_std_rad"):
+            check_positive(f"{path}.{name}", getattr(self, name))
+
+
+class NavigationFilter(LeafSystem):
+    """An error-state extended Kalman filter over position, velocity, attitude, gyro bias
+    and accelerometer bias, driven by the IMU and corrected by GPS and the AHRS attitude.
+
+    **Nominal state** (W: world, z up; H: fuselage): p = p_WHo, v = v_WHo_W, R = R_WH,
+    b_g, b_a (the IMU's biases, in H). **Propagation**, at every new IMU sample k (rates
+    ω̃, specific force f̃, the trapezoid of samples k−1 and k over Δt = t_k − t_{k−1}):
+    ``ω = ω̃ − b_g``, ``f = f̃ − b_a``, ``R ← R Exp(ω Δt)``, ``a = R_½ f + g_W``
+    (R_½ = R Exp(ω Δt/2)), ``p ← p + v Δt + a Δt²/2``, ``v ← v + a Δt``.
+
+    **Error state** δx = [δp, δv, δθ, δb_g, δb_a] (15; R_true = R Exp(δθ), δθ in H):
+    ``δṗ = δv``, ``δv̇ = −R [f]× δθ − R δb_a − R n_f``, ``δθ̇ = −[ω]× δθ − δb_g − n_g``,
+    ``δḃ = n_b``; discretised as Φ = I + F Δt, Q = diag(0, σ_f² Δt² s, σ_g² Δt² s,
+    q_g Δt, q_a Δt) with the IMU's per-sample noises σ_f, σ_g (held over Δt), the
+    inflation s (``process_noise_scale``) and the bias random walks q.
+
+    **Measurements** (Joseph-form updates, the error injected and reset):
+    - GPS position and velocity, H = [I 0 0 0 0; 0 I 0 0 0], R = diag(σ_p² I, σ_v² I).
+      GPS arrives ``gps.latency_s`` late: the filter keeps the states and IMU samples of
+      the last latency + 4 IMU periods, applies the fix at its sample time (every GPS
+      time is an IMU sample time) and propagates again to the newest IMU sample, so the
+      latency costs no accuracy.
+    - the AHRS attitude z = rpy (with every IMU sample): residual ``Log(Rᵀ R(z))``, H =
+      [0 0 I 0 0], R = E σ_a² Eᵀ (E maps roll-pitch-yaw errors to body angles).
+
+    **Output** ``fuselage_state`` (12): [rpy, p, R ω, v], the newest estimate predicted
+    from its IMU sample time to the current time with the last ω and f (the IMU's
+    latency removed); ``covariance`` (225): P of δx (row-major, ERROR_STATE_NAMES);
+    ``biases`` (6): [b_g; b_a]. The state waits for the first IMU and GPS samples (its
+    outputs until then are the raw samples).
 
     .. pydrake_system::
 
-        name: FuselageStateEstimate
+        name: NavigationFilter
         input_ports:
-        - attitude
-        - body_rates
-        - position
-        - velocity
+        - imu_attitude
+        - imu_body_rates
+        - imu_specific_force
+        - imu_sample_time
+        - gps_position
+        - gps_velocity
+        - gps_sample_time
         output_ports:
         - fuselage_state
+        - covariance
+        - biases
     """
 
-    def __init__(self):
+    def __init__(self, config: NavigationFilterConfig | None = None, *, imu: ImuConfig | None = None,
+                 gps: GpsConfig | None = None, gravity_m_s2: float = 9.81):
         super().__init__()
-        self._attitude = self.DeclareVectorInputPort("attitude", 3)
-        self._rates = self.DeclareVectorInputPort("body_rates", 3)
-        self._position = self.DeclareVectorInputPort("position", 3)
-        self._velocity = self.DeclareVectorInputPort("velocity", 3)
-        self.DeclareVectorOutputPort("fuselage_state", FUSELAGE_STATE_SIZE, self._calc)
+        self._config = config if config is not None else NavigationFilterConfig()
+        self._config.validate()
+        self._imu = imu if imu is not None else ImuConfig()
+        self._gps = gps if gps is not None else GpsConfig()
+        self._g_W = np.array([0.0, 0.0, -float(gravity_m_s2)])
+        self._period_s = 1.0 / self._imu.rate_hz
+        n_latency, _ = split_latency(self._gps.latency_s + self._imu.latency_s, self._period_s)
+        self._history = n_latency + 4
+        c, imu, gps = self._config, self._imu, self._gps
+        self._R_gps = np.diag([gps.position_noise_std_m ** 2] * 3 + [gps.velocity_noise_std_m_s ** 2] * 3)
+        self._sigma_attitude2 = imu.angle_noise_std_rad ** 2
+        self._q_f = c.process_noise_scale * imu.accel_noise_std_m_s2 ** 2
+        self._q_g = c.process_noise_scale * imu.gyro_noise_std_rad_s ** 2
+        self._P0 = np.diag(np.repeat([c.initial_position_std_m, c.initial_velocity_std_m_s,
+                                      c.initial_attitude_std_rad, max(imu.gyro_bias_std_rad_s, 1e-6),
+                                      max(imu.accel_bias_std_m_s2, 1e-5)], 3) ** 2)
+        ports = dict(imu_attitude=3, imu_body_rates=3, imu_specific_force=3, imu_sample_time=1, gps_position=3,
+                     gps_velocity=3, gps_sample_time=1)
+        self._in = {name: self.DeclareVectorInputPort(name, size) for name, size in ports.items()}
+        # [initialised, last IMU time, last GPS time, entries in the history]
+        self._status_index = self.DeclareDiscreteState(4)
+        # The history, newest first: entry i = [nominal (22), P (225), IMU sample (9)].
+        self._entry_size = N_NOMINAL + N_ERROR * N_ERROR + N_IMU
+        self._history_index = self.DeclareDiscreteState(self._history * self._entry_size)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period_s, 0.0, self._on_update)
+        state = {self.all_state_ticket()}
+        self.DeclareVectorOutputPort("fuselage_state", FUSELAGE_STATE_SIZE, self._calc_state,
+                                     prerequisites_of_calc=state | {self.time_ticket()})
+        self.DeclareVectorOutputPort("covariance", N_ERROR * N_ERROR, self._calc_covariance,
+                                     prerequisites_of_calc=state)
+        self.DeclareVectorOutputPort("biases", 6, self._calc_biases, prerequisites_of_calc=state)
 
-    def _calc(self, context, output):
-        rpy = self._attitude.Eval(context)
-        output.SetFromVector(np.concatenate([rpy, self._position.Eval(context),
-                                             rotation_WH(rpy) @ self._rates.Eval(context),
-                                             self._velocity.Eval(context)]))
+    @property
+    def config(self) -> NavigationFilterConfig:
+        return self._config
+
+    # -- entries of the history ---------------------------------------------------------
+    def _entries(self, state_or_context) -> np.ndarray:
+        vector = state_or_context.get_discrete_state(self._history_index) \
+            if hasattr(state_or_context, "get_discrete_state") else state_or_context.get_vector(self._history_index)
+        return np.asarray(vector.CopyToVector()).reshape(self._history, self._entry_size)
+
+    @staticmethod
+    def _unpack(entry):
+        nominal = entry[:N_NOMINAL]
+        P = entry[N_NOMINAL:N_NOMINAL + N_ERROR * N_ERROR].reshape(N_ERROR, N_ERROR)
+        return nominal, P, entry[N_NOMINAL + N_ERROR * N_ERROR:]
+
+    @staticmethod
+    def _pack(nominal, P, imu_sample):
+        return np.concatenate([nominal, P.ravel(), imu_sample])
+
+    def _imu_sample(self, context) -> np.ndarray:
+        return np.concatenate([self._in["imu_body_rates"].Eval(context), self._in["imu_specific_force"].Eval(context),
+                               self._in["imu_attitude"].Eval(context)])
+
+    # -- events -----------------------------------------------------------------------
+    def _initialize(self, context, state):
+        """The state from the first samples (the sensors write their first samples at
+        initialisation, so the first periodic update can read them)."""
+        imu = self._imu_sample(context)
+        t = float(self._in["imu_sample_time"].Eval(context)[0])
+        nominal = np.concatenate([[t], self._in["gps_position"].Eval(context), self._in["gps_velocity"].Eval(context),
+                                  rotation_WH(imu[6:9]).ravel(), np.zeros(6)])
+        entries = np.tile(self._pack(nominal, self._P0, imu), (self._history, 1))
+        state.get_mutable_vector(self._history_index).SetFromVector(entries.ravel())
+        gps_time = float(self._in["gps_sample_time"].Eval(context)[0])
+        state.get_mutable_vector(self._status_index).SetFromVector([1.0, t, gps_time, 1.0])
+
+    def _on_update(self, context, state):
+        status = state.get_vector(self._status_index).CopyToVector()
+        if status[0] < 0.5:
+            self._initialize(context, state)
+            return
+        entries = self._entries(state).copy()
+        imu_time = float(self._in["imu_sample_time"].Eval(context)[0])
+        if imu_time > status[1] + 1e-9:
+            nominal, P, previous = self._unpack(entries[0])
+            imu = self._imu_sample(context)
+            nominal, P = self.propagate(nominal, P, previous, imu, imu_time - nominal[0])
+            if self._config.attitude_measurement:
+                nominal, P = self.attitude_update(nominal, P, imu[6:9])
+            entries = np.vstack([self._pack(nominal, P, imu), entries[:-1]])
+            status[1] = imu_time
+            status[3] = min(status[3] + 1, self._history)
+        gps_time = float(self._in["gps_sample_time"].Eval(context)[0])
+        if gps_time > status[2] + 1e-9:
+            entries = self._gps_update(entries, int(status[3]), gps_time, self._in["gps_position"].Eval(context),
+                                       self._in["gps_velocity"].Eval(context))
+            status[2] = gps_time
+        state.get_mutable_vector(self._history_index).SetFromVector(entries.ravel())
+        state.get_mutable_vector(self._status_index).SetFromVector(status)
+
+    def _gps_update(self, entries, filled: int, gps_time: float, position, velocity) -> np.ndarray:
+        """Applies a GPS fix at its sample time within the history and propagates the
+        entries after it again; a fix older than the history is dropped."""
+        times = entries[:filled, 0]
+        matches = np.nonzero(np.abs(times - gps_time) < 1e-6)[0]
+        if matches.size == 0:
+            return entries
+        j = int(matches[0])
+        nominal, P, imu = self._unpack(entries[j])
+        nominal, P = self.gps_update(nominal, P, position, velocity)
+        entries[j] = self._pack(nominal, P, imu)
+        for i in range(j - 1, -1, -1):  # newer entries, oldest first
+            _, _, imu_i = self._unpack(entries[i])
+            t_i = entries[i, 0]
+            nominal, P = self.propagate(nominal, P, imu, imu_i, t_i - nominal[0])
+            if self._config.attitude_measurement:
+                nominal, P = self.attitude_update(nominal, P, imu_i[6:9])
+            entries[i] = self._pack(nominal, P, imu_i)
+            imu = imu_i
+        return entries
+
+    # -- the filter's maths (pure functions of their arguments) ---------------------------
+    def propagate(self, nominal, P, imu_previous, imu, dt: float):
+        """(nominal, P) propagated over ``dt`` with the trapezoid of two IMU samples."""
+        nominal = nominal.copy()
+        if dt <= 0.0:
+            return nominal, P
+        p, v, R = nominal[1:4], nominal[4:7], nominal[7:16].reshape(3, 3)
+        b_g, b_a = nominal[16:19], nominal[19:22]
+        omega = 0.5 * (imu_previous[0:3] + imu[0:3]) - b_g
+        f = 0.5 * (imu_previous[3:6] + imu[3:6]) - b_a
+        R_half = R @ so3_exp(0.5 * dt * omega)
+        a = R_half @ f + self._g_W
+        nominal[0] += dt
+        nominal[1:4] = p + v * dt + 0.5 * a * dt * dt
+        nominal[4:7] = v + a * dt
+        nominal[7:16] = (R @ so3_exp(dt * omega)).ravel()
+        Phi = np.eye(N_ERROR)
+        Phi[_P, _V] = dt * np.eye(3)
+        Phi[_V, _TH] = -dt * R_half @ skew(f)
+        Phi[_V, _BA] = -dt * R_half
+        Phi[_TH, _TH] = so3_exp(-dt * omega)
+        Phi[_TH, _BG] = -dt * np.eye(3)
+        c = self._config
+        q = np.concatenate([np.zeros(3), np.full(3, self._q_f * dt * dt), np.full(3, self._q_g * dt * dt),
+                            np.full(3, c.gyro_bias_walk_rad_s_sqrt_s ** 2 * dt),
+                            np.full(3, c.accel_bias_walk_m_s2_sqrt_s ** 2 * dt)])
+        P = Phi @ P @ Phi.T + np.diag(q)
+        return nominal, 0.5 * (P + P.T)
+
+    @staticmethod
+    def _correct(nominal, P, H, residual, R_meas):
+        """Joseph-form update with the residual; the error injected into the nominal."""
+        S = H @ P @ H.T + R_meas
+        K = np.linalg.solve(S, H @ P).T  # P Hᵀ S⁻¹ (S symmetric)
+        dx = K @ residual
+        I_KH = np.eye(N_ERROR) - K @ H
+        P = I_KH @ P @ I_KH.T + K @ R_meas @ K.T
+        nominal = nominal.copy()
+        nominal[1:7] += dx[0:6]
+        nominal[7:16] = (nominal[7:16].reshape(3, 3) @ so3_exp(dx[_TH])).ravel()
+        nominal[16:22] += dx[9:15]
+        return nominal, 0.5 * (P + P.T)
+
+    def gps_update(self, nominal, P, position, velocity):
+        H = np.zeros((6, N_ERROR))
+        H[0:3, _P] = np.eye(3)
+        H[3:6, _V] = np.eye(3)
+        residual = np.concatenate([position - nominal[1:4], velocity - nominal[4:7]])
+        return self._correct(nominal, P, H, residual, self._R_gps)
+
+    def attitude_update(self, nominal, P, rpy_measured):
+        R = nominal[7:16].reshape(3, 3)
+        residual = so3_log(R.T @ rotation_WH(rpy_measured))
+        E = euler_rate_matrix(rpy_measured)
+        H = np.zeros((3, N_ERROR))
+        H[:, _TH] = np.eye(3)
+        return self._correct(nominal, P, H, residual, self._sigma_attitude2 * E @ E.T)
+
+    # -- outputs ------------------------------------------------------------------------
+    def estimate(self, context):
+        """(nominal state, P, the newest IMU sample) in this system's ``context``."""
+        return self._unpack(self._entries(context)[0])
+
+    def initialised(self, context) -> bool:
+        return bool(context.get_discrete_state(self._status_index).GetAtIndex(0) > 0.5)
+
+    def _calc_state(self, context, output):
+        if not self.initialised(context):  # before the first update: the raw samples
+            rpy = self._in["imu_attitude"].Eval(context)
+            output.SetFromVector(np.concatenate([rpy, self._in["gps_position"].Eval(context),
+                                                 rotation_WH(rpy) @ self._in["imu_body_rates"].Eval(context),
+                                                 self._in["gps_velocity"].Eval(context)]))
+            return
+        nominal, _, imu = self.estimate(context)
+        omega, f = imu[0:3] - nominal[16:19], imu[3:6] - nominal[19:22]
+        R = nominal[7:16].reshape(3, 3)
+        dt = max(0.0, context.get_time() - nominal[0])
+        a = R @ f + self._g_W
+        R_now = R @ so3_exp(dt * omega)
+        output.SetFromVector(np.concatenate([rpy_from_rotation(R_now), nominal[1:4] + nominal[4:7] * dt
+                                             + 0.5 * a * dt * dt, R_now @ omega, nominal[4:7] + a * dt]))
+
+    def _calc_covariance(self, context, output):
+        output.SetFromVector(self.estimate(context)[1].ravel())
+
+    def _calc_biases(self, context, output):
+        output.SetFromVector(self.estimate(context)[0][16:22])
+
+
+@dataclass
+class TargetTrackerConfig:
+    """Tuning of the target tracker (the grasp point and the fixing relative to the helicopter)."""
+
+    # Random walk of each point in W, m/√s: the pole stands still until it is pulled.
+    target_walk_m_sqrt_s: float = 0.01
+    # Random walk of the navigation filter's velocity error, m/s/√s (it follows the GPS
+    # velocity's noise over seconds), and its initial standard deviation, m/s.
+    velocity_error_walk_m_s_sqrt_s: float = 0.02
+    initial_velocity_error_std_m_s: float = 0.03
+    # A point whose last frame is older than this (s) is stale: its ``valid`` drops to 0.
+    max_age_s: float = 0.5
+    # Initial standard deviation of a point's first frame, m (per axis, added to the
+    # frame's own noise).
+    initial_std_m: float = 0.02
+
+    def validate(self, path: str = "tracker") -> None:
+        for name in ("target_walk_m_sqrt_s", "velocity_error_walk_m_s_sqrt_s", "initial_velocity_error_std_m_s",
+                     "initial_std_m"):
+            check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
+        check_positive(f"{path}.max_age_s", self.max_age_s)
+
+
+# The tracker's points: (camera-frame input, its tracking flag, outputs p, v, valid).
+_TRACKED_POINTS = (("p_CT", "tracking", "p_HT", "v_HT", "valid"),
+                   ("p_CF", "fixing_tracking", "p_HF", "v_HF", "fixing_valid"))
+_N_TRACKER = 3 * len(_TRACKED_POINTS) + 3
+
+
+class TargetTracker(LeafSystem):
+    """The grasp point T and the fixing's top F relative to the helicopter, in H, from the
+    camera tracker's frames carried between them with the inertial motion of H, so that
+    the arm reaches (T) and pulls (relative to F, fixed in the world) by vision (paper
+    sec. III: "x_d and ẋ_d are provided by the visual tracking"), and the GPS position
+    never enters its targets.
+
+    One Kalman filter over x = [p_HT, p_HF (in H, m), b (the navigation filter's velocity
+    error in W, m/s: v_true = v̂ − b)]. Model: the points are fixed in W up to a random
+    walk (``target_walk_m_sqrt_s``), b is a random walk. At every update (period Δt,
+    the navigation filter's rate) each point is carried from the previous pose of H to
+    the current one with the estimated rotation and velocity, never the position:
+    ``p ← R_WHᵀ (R'_WH p − (v̂_WH − b) Δt)`` (primes: the previous update). A frame
+    (``p_C`` in the camera frame C, exposed at ``vision_sample_time``) is put into H with
+    the camera mount, ``z = p_HC + R_HC p_C``, and carried from the pose at its exposure
+    (kept over the vision latency τ) to now with the integral d of v̂:
+    ``z' = R_WHᵀ (R_WH,then z + d_then − d_now) = p + R_WHᵀ b τ + n``, fused with
+    R = σ_p² I + σ_θ² |z|² (I − ẑẑᵀ) (position and camera-orientation noise of
+    ``sensors.vision``; the orientation error common to both points of a frame is
+    treated as independent). The two points observe b together, so a slowly wrong
+    velocity (the GPS velocity's noise through the navigation filter) is estimated
+    instead of carried into the targets. Frames where a point is not tracked are ignored
+    for that point; a point enters the filter with its first frame.
+
+    Outputs: ``p_HT`` / ``p_HF`` (3, m, in H); ``v_HT`` / ``v_HF`` (3, m/s, in H: the
+    rate of the point for a point fixed in W, ``−R_WHᵀ (v̂_WH − b) − u × p``);
+    ``valid`` / ``fixing_valid`` (1: a frame of the point was fused less than
+    ``max_age_s`` ago); ``covariance`` (9, of p_HT).
+
+    .. pydrake_system::
+
+        name: TargetTracker
+        input_ports:
+        - p_CT
+        - tracking
+        - p_CF
+        - fixing_tracking
+        - vision_sample_time
+        - fuselage_state
+        output_ports:
+        - p_HT
+        - v_HT
+        - valid
+        - p_HF
+        - v_HF
+        - fixing_valid
+        - covariance
+    """
+
+    def __init__(self, X_HC, config: TargetTrackerConfig | None = None, *, vision: VisionConfig | None = None,
+                 period_s: float = 0.005):
+        super().__init__()
+        self._config = config if config is not None else TargetTrackerConfig()
+        self._config.validate()
+        self._vision = vision if vision is not None else VisionConfig()
+        self._R_HC = np.asarray(X_HC.rotation().matrix(), float)
+        self._p_HC = np.asarray(X_HC.translation(), float)
+        self._period_s = float(period_s)
+        n, _ = split_latency(self._vision.latency_s, self._period_s)
+        self._history = n + 4
+        ports = dict(p_CT=3, tracking=1, p_CF=3, fixing_tracking=1, vision_sample_time=1,
+                     fuselage_state=FUSELAGE_STATE_SIZE)
+        self._in = {name: self.DeclareVectorInputPort(name, size) for name, size in ports.items()}
+        points = len(_TRACKED_POINTS)
+        # [sample time of the last frame seen, poses recorded, per point: initialised,
+        #  time of its last fused frame]
+        self._status_index = self.DeclareDiscreteState(np.r_[-math.inf, 0.0, np.tile([0.0, -math.inf], points)])
+        # [x (9), P (81)]
+        P0 = np.zeros((_N_TRACKER, _N_TRACKER))
+        P0[-3:, -3:] = self._config.initial_velocity_error_std_m_s ** 2 * np.eye(3)
+        self._filter_index = self.DeclareDiscreteState(np.r_[np.zeros(_N_TRACKER), P0.ravel()])
+        # Poses of H, newest first: [t, R_WH (9), d_W (3)], d_W the integral of v̂_WH (a
+        # displacement of H relative to an arbitrary origin, free of the GPS position).
+        self._poses_index = self.DeclareDiscreteState(self._history * 13)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period_s, 0.0, self._on_update)
+        state = {self.all_state_ticket()}
+        for i, (_, _, p_name, v_name, valid_name) in enumerate(_TRACKED_POINTS):
+            self.DeclareVectorOutputPort(p_name, 3, self._position_calc(i), prerequisites_of_calc=state)
+            self.DeclareVectorOutputPort(v_name, 3, self._velocity_calc(i),
+                                         prerequisites_of_calc=state | {self._in["fuselage_state"].ticket()})
+            self.DeclareVectorOutputPort(valid_name, 1, self._valid_calc(i),
+                                         prerequisites_of_calc=state | {self.time_ticket()})
+        self.DeclareVectorOutputPort("covariance", 9, lambda c, o: o.SetFromVector(self._filter(c)[1][0:3, 0:3].ravel()),
+                                     prerequisites_of_calc=state)
+
+    def _filter(self, context):
+        v = context.get_discrete_state(self._filter_index).CopyToVector()
+        return v[:_N_TRACKER], v[_N_TRACKER:].reshape(_N_TRACKER, _N_TRACKER)
+
+    def _position_calc(self, i):
+        return lambda context, output: output.SetFromVector(self._filter(context)[0][3 * i:3 * i + 3])
+
+    def _velocity_calc(self, i):
+        def calc(context, output):
+            x = self._filter(context)[0]
+            s = self._in["fuselage_state"].Eval(context)
+            R_WH = rotation_WH(s[0:3])
+            output.SetFromVector(-R_WH.T @ (s[9:12] - x[-3:]) - np.cross(R_WH.T @ s[6:9], x[3 * i:3 * i + 3]))
+        return calc
+
+    def _valid_calc(self, i):
+        def calc(context, output):
+            status = context.get_discrete_state(self._status_index).CopyToVector()
+            initialised, fused_time = status[2 + 2 * i] > 0.5, status[3 + 2 * i]
+            fresh = initialised and context.get_time() - fused_time <= self._config.max_age_s
+            output.SetFromVector([1.0 if fresh else 0.0])
+        return calc
+
+    def _measurement_noise(self, z) -> np.ndarray:
+        v = self._vision
+        distance2 = float(z @ z)
+        direction = z / math.sqrt(distance2) if distance2 > 0 else np.zeros(3)
+        return v.position_noise_std_m ** 2 * np.eye(3) + v.orientation_noise_std_rad ** 2 * distance2 * (
+            np.eye(3) - np.outer(direction, direction))
+
+    def _on_update(self, context, state):
+        status = state.get_vector(self._status_index).CopyToVector()
+        v = state.get_vector(self._filter_index).CopyToVector()
+        x, P = v[:_N_TRACKER], v[_N_TRACKER:].reshape(_N_TRACKER, _N_TRACKER)
+        s = self._in["fuselage_state"].Eval(context)
+        t, R_WH = context.get_time(), rotation_WH(s[0:3])
+        poses = state.get_vector(self._poses_index).CopyToVector().reshape(self._history, 13)
+        if status[1] < 0.5:  # the first update: no previous pose
+            poses[:] = np.concatenate([[t], R_WH.ravel(), np.zeros(3)])
+            status[1] = 1.0
+        previous_R, previous_d, dt = poses[0, 1:10].reshape(3, 3), poses[0, 10:13], t - poses[0, 0]
+        d_W = previous_d + s[9:12] * dt
+        poses = np.vstack([np.concatenate([[t], R_WH.ravel(), d_W]), poses[:-1]])
+        x, P = self._carry(x, P, status, R_WH, previous_R, s[9:12], dt)
+        frame_time = float(self._in["vision_sample_time"].Eval(context)[0])
+        if frame_time > status[0] + 1e-9:
+            status[0] = frame_time
+            for i, (p_input, flag, *_) in enumerate(_TRACKED_POINTS):
+                if self._in[flag].Eval(context)[0] > 0.5:
+                    x, P = self._fuse(i, x, P, status, poses, frame_time, self._in[p_input].Eval(context), R_WH, d_W, t)
+        state.get_mutable_vector(self._filter_index).SetFromVector(np.r_[x, P.ravel()])
+        state.get_mutable_vector(self._poses_index).SetFromVector(poses.ravel())
+        state.get_mutable_vector(self._status_index).SetFromVector(status)
+
+    def _carry(self, x, P, status, R_WH, previous_R, v_W, dt):
+        """The points carried from the previous pose of H to the current one."""
+        c = self._config
+        F = np.eye(_N_TRACKER)
+        q = np.zeros(_N_TRACKER)
+        R_rel = R_WH.T @ previous_R
+        x = x.copy()
+        for i in range(len(_TRACKED_POINTS)):
+            block = slice(3 * i, 3 * i + 3)
+            if status[2 + 2 * i] > 0.5:
+                x[block] = R_rel @ x[block] - R_WH.T @ (v_W - x[-3:]) * dt
+                F[block, block] = R_rel
+                F[block, -3:] = R_WH.T * dt
+                q[block] = c.target_walk_m_sqrt_s ** 2 * dt
+        q[-3:] = c.velocity_error_walk_m_s_sqrt_s ** 2 * dt
+        P = F @ P @ F.T + np.diag(q)
+        return x, 0.5 * (P + P.T)
+
+    def _fuse(self, i, x, P, status, poses, frame_time, p_C, R_WH, d_W, t):
+        """The frame of point ``i`` seen at ``frame_time`` carried to now and fused (or,
+        for the point's first frame, its initial estimate)."""
+        matches = np.nonzero(np.abs(poses[:, 0] - frame_time) < 1e-6)[0]
+        if matches.size == 0:
+            return x, P
+        R_then, d_then = poses[matches[0], 1:10].reshape(3, 3), poses[matches[0], 10:13]
+        z_then = self._p_HC + self._R_HC @ p_C
+        z = R_WH.T @ (R_then @ z_then + d_then - d_W)
+        R_meas = R_WH.T @ R_then @ self._measurement_noise(z_then) @ R_then.T @ R_WH
+        block = slice(3 * i, 3 * i + 3)
+        H = np.zeros((3, _N_TRACKER))
+        H[:, block] = np.eye(3)
+        H[:, -3:] = R_WH.T * (t - frame_time)
+        x, P = x.copy(), P.copy()
+        if status[2 + 2 * i] < 0.5:  # the point's first frame: its estimate starts there
+            x[block] = z - H[:, -3:] @ x[-3:]
+            P[block, :], P[:, block] = 0.0, 0.0
+            P[block, block] = R_meas + self._config.initial_std_m ** 2 * np.eye(3)
+        else:
+            S = H @ P @ H.T + R_meas
+            K = np.linalg.solve(S, H @ P).T
+            x = x + K @ (z - H @ x)
+            I_KH = np.eye(_N_TRACKER) - K @ H
+            P = I_KH @ P @ I_KH.T + K @ R_meas @ K.T
+        status[2 + 2 * i], status[3 + 2 * i] = 1.0, frame_time
+        return x, 0.5 * (P + P.T)

@@ -63,10 +63,12 @@ def _check_rate_and_latency(path: str, rate_hz: float, latency_s: float) -> None
 
 @dataclass
 class ImuConfig:
-    """Attitude/IMU unit on the fuselage (an AHRS: attitude estimate and gyro rates).
+    """Attitude/IMU unit on the fuselage, at Ho (an AHRS: attitude estimate, gyro rates
+    and accelerometer specific force).
 
     Values of an Xsens MTi-200/300/G-700-class unit (MTi user manual MT0605P,
-    sec. 4.3; MTi-1 datasheet for the gyro noise density).
+    sec. 4.3; MTi-1 datasheet for the gyro noise density; MTi-300 datasheet for the
+    accelerometer).
     """
 
     # Output rate, Hz. AHRS units output 100–400 Hz; 200 Hz is well above the
@@ -85,12 +87,22 @@ class ImuConfig:
     # axis): ~0.1 °/s residual after the unit's own bias estimation (turn-on
     # repeatability before it is up to ±0.5 °/s, Xsens).
     gyro_bias_std_rad_s: float = 0.002
+    # Accelerometer white noise, m/s² (1σ): density 60 µg/√Hz over the 100 Hz Nyquist
+    # band = 0.006 m/s² (MTi-300).
+    accel_noise_std_m_s2: float = 0.006
+    # Known constant accelerometer bias, m/s², in H (added to the drawn part below).
+    accel_bias_m_s2: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Standard deviation of the constant accelerometer bias drawn once per seed, m/s²
+    # (1σ per axis): ~1 mg left after calibration (in-run bias stability 15 µg).
+    accel_bias_std_m_s2: float = 0.01
 
     def validate(self, path: str = "sensors.imu") -> None:
         _check_rate_and_latency(path, self.rate_hz, self.latency_s)
-        for name in ("angle_noise_std_rad", "gyro_noise_std_rad_s", "gyro_bias_std_rad_s"):
+        for name in ("angle_noise_std_rad", "gyro_noise_std_rad_s", "gyro_bias_std_rad_s",
+                     "accel_noise_std_m_s2", "accel_bias_std_m_s2"):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
         check_finite_vector(f"{path}.gyro_bias_rad_s", self.gyro_bias_rad_s, 3)
+        check_finite_vector(f"{path}.accel_bias_m_s2", self.accel_bias_m_s2, 3)
 
 
 @dataclass
@@ -277,7 +289,9 @@ class _SampledSensor(LeafSystem):
 
     Subclasses declare their input ports and implement ``_measure`` (the true
     sample, from the inputs) and ``_emit`` (outputs from the delayed sample and the
-    noise draw); ``_condition`` (default: identity) may filter the samples.
+    noise draw); ``_condition`` (default: identity) may filter the samples. Every sensor
+    also has the output ``sample_time`` (1, s): when the sample behind the current
+    outputs was taken, so that a consumer knows a new sample from a held one and its age.
     """
 
     def __init__(self, *, rate_hz: float, latency_s: float, sample_size: int,
@@ -290,11 +304,12 @@ class _SampledSensor(LeafSystem):
         self._sample_size = sample_size
         self._noise = _GaussianStream(seed, stream, noise_size)
         depth = self._delay_samples + 1
-        # Newest sample first: buffer[i] is the sample taken i periods before the latest.
-        self._buffer_index = self.DeclareDiscreteState(depth * sample_size)
+        # Newest sample first: buffer[i] is the sample taken i periods before the latest,
+        # each [sample; its time].
+        self._buffer_index = self.DeclareDiscreteState(depth * (sample_size + 1))
         self._count_index = self.DeclareDiscreteState(1)  # output updates so far
         self._output_indices = {}
-        for name, size in outputs.items():
+        for name, size in {**outputs, "sample_time": 1}.items():
             index = self.DeclareDiscreteState(size)
             self._output_indices[name] = index
             self.DeclareStateOutputPort(name, index)
@@ -330,7 +345,8 @@ class _SampledSensor(LeafSystem):
     def _on_initialize(self, context, state):
         sample = self._condition(self._measure(context), state, first=True)
         depth = self._delay_samples + 1
-        state.get_mutable_vector(self._buffer_index).SetFromVector(np.tile(sample, depth))
+        entry = np.append(sample, context.get_time())
+        state.get_mutable_vector(self._buffer_index).SetFromVector(np.tile(entry, depth))
         self._write_output(state)
 
     def _on_sample(self, context, state):
@@ -347,15 +363,17 @@ class _SampledSensor(LeafSystem):
         sample = self._condition(self._measure(context), state, first=False)
         buffer = state.get_mutable_vector(self._buffer_index)
         old = buffer.CopyToVector()
-        buffer.SetFromVector(np.concatenate([sample, old[:len(old) - self._sample_size]]))
+        buffer.SetFromVector(np.concatenate([sample, [context.get_time()], old[:len(old) - self._sample_size - 1]]))
 
     def _write_output(self, state):
         count = state.get_mutable_vector(self._count_index)
         k = int(count.GetAtIndex(0))
-        n, size = self._delay_samples, self._sample_size
-        delayed = state.get_vector(self._buffer_index).CopyToVector()[n * size:(n + 1) * size]
+        n, size = self._delay_samples, self._sample_size + 1
+        entry = state.get_vector(self._buffer_index).CopyToVector()[n * size:(n + 1) * size]
+        delayed, sample_time = entry[:-1], entry[-1]
         for name, value in self._emit(delayed, self._noise(k), state).items():
             state.get_mutable_vector(self._output_indices[name]).SetFromVector(value)
+        state.get_mutable_vector(self._output_indices["sample_time"]).SetAtIndex(0, sample_time)
         count.SetAtIndex(0, k + 1)
 
 
@@ -368,48 +386,71 @@ def _vector(values) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------
 
 class ImuSensor(_SampledSensor):
-    """Attitude/IMU unit: noisy roll-pitch-yaw and body rates of the fuselage.
+    """Attitude/IMU unit at Ho: noisy roll-pitch-yaw, body rates and specific force.
 
     ``attitude = rpy_WH + n_a`` (rad, not re-wrapped); ``body_rates = R_WHᵀ w_WH_W +
-    b_g + n_g`` (rad/s, in H). ``b_g = gyro_bias_rad_s + gyro_bias_std_rad_s · z``
-    with ``z`` drawn once from the seed (``gyro_bias_rad_s`` property). Float-only
-    ``LeafSystem``, simulation diagrams only (see the module docstring for timing
-    and noise).
+    b_g + n_g`` (rad/s, in H); ``specific_force = R_WHᵀ (a_WHo − g_W) + b_a + n_f``
+    (m/s², in H: what an accelerometer at Ho reads, (0, 0, g) at rest). The biases are
+    ``b = bias + bias_std · z`` with ``z`` drawn once from the seed (properties
+    ``gyro_bias_rad_s``, ``accel_bias_m_s2``). Input ``fuselage_acceleration``: the
+    plant's generalized acceleration of the airframe, [α_WH_W; a_WHo_W] (rad/s², m/s²).
+    Float-only ``LeafSystem``, simulation diagrams only (see the module docstring for
+    timing and noise).
 
     .. pydrake_system::
 
         name: ImuSensor
         input_ports:
         - fuselage_state
+        - fuselage_acceleration
         output_ports:
         - attitude
         - body_rates
+        - specific_force
+        - sample_time
     """
 
-    def __init__(self, config: ImuConfig | None = None, *, seed: int = 0):
+    def __init__(self, config: ImuConfig | None = None, *, seed: int = 0, gravity_m_s2: float = 9.81):
         config = copy.deepcopy(config) if config is not None else ImuConfig()
         config.validate("sensors.imu")
-        super().__init__(rate_hz=config.rate_hz, latency_s=config.latency_s, sample_size=6,
-                         outputs={"attitude": 3, "body_rates": 3}, noise_size=6, seed=seed, stream="imu")
+        super().__init__(rate_hz=config.rate_hz, latency_s=config.latency_s, sample_size=9,
+                         outputs={"attitude": 3, "body_rates": 3, "specific_force": 3}, noise_size=6, seed=seed,
+                         stream="imu")
         self._config = config
         draw = np.random.default_rng([int(seed), zlib.crc32(b"imu.gyro_bias")]).standard_normal(3)
         self._gyro_bias = _vector(config.gyro_bias_rad_s) + config.gyro_bias_std_rad_s * draw
+        draw = np.random.default_rng([int(seed), zlib.crc32(b"imu.accel_bias")]).standard_normal(3)
+        self._accel_bias = _vector(config.accel_bias_m_s2) + config.accel_bias_std_m_s2 * draw
+        # Its own stream, so that the attitude and gyro noise do not depend on it.
+        self._accel_noise = _GaussianStream(seed, "imu.accel", 3)
+        self._g_W = np.array([0.0, 0.0, -float(gravity_m_s2)])
         # [rpy, p_WH, w_WH_W, v_WH_W] (rad, m, rad/s, m/s).
         self._fuselage_state_port = self.DeclareVectorInputPort("fuselage_state", FUSELAGE_STATE_SIZE)
+        # [α_WH_W (rad/s²); a_WHo_W (m/s²)].
+        self._acceleration_port = self.DeclareVectorInputPort("fuselage_acceleration", 6)
 
     @property
     def gyro_bias_rad_s(self) -> np.ndarray:
         """The constant gyro bias of this instance, rad/s, in H."""
         return self._gyro_bias.copy()
 
+    @property
+    def accel_bias_m_s2(self) -> np.ndarray:
+        """The constant accelerometer bias of this instance, m/s², in H."""
+        return self._accel_bias.copy()
+
     def _measure(self, context):
         x = self._fuselage_state_port.Eval(context)
-        return np.concatenate([x[0:3], body_rates(x)[1]])
+        R_WH, u = body_rates(x)
+        a_W = self._acceleration_port.Eval(context)[3:6]
+        return np.concatenate([x[0:3], u, R_WH.T @ (a_W - self._g_W)])
 
     def _emit(self, delayed, noise, state):
         c = self._config
+        k = int(state.get_vector(self._count_index).GetAtIndex(0))
         return {"attitude": delayed[0:3] + c.angle_noise_std_rad * noise[0:3],
-                "body_rates": delayed[3:6] + self._gyro_bias + c.gyro_noise_std_rad_s * noise[3:6]}
+                "body_rates": delayed[3:6] + self._gyro_bias + c.gyro_noise_std_rad_s * noise[3:6],
+                "specific_force": delayed[6:9] + self._accel_bias + c.accel_noise_std_m_s2 * self._accel_noise(k)}
 
 
 class GpsSensor(_SampledSensor):
@@ -548,19 +589,23 @@ def _rotation_from_vector(theta: np.ndarray) -> np.ndarray:
 
 
 class VisionTracker(_SampledSensor):
-    """Camera tracker: the target position in the camera frame and a tracking flag.
+    """Camera tracker: two points of the scene in the camera frame, each with a tracking
+    flag: the target T (the pole's grasp point) and a fixed feature F (the top of the
+    pole's fixing), so that the arm can move relative to the world by vision.
 
     Inputs: ``X_WC``, the camera pose as the 6-vector ``[rpy_WC (rad); p_WC (m)]``
     (the layout of the first six fuselage-state entries, so a camera at H's origin
-    takes ``fuselage_state[0:6]``); ``p_WT`` (m), the target in W; ``enabled`` (1):
-    > 0.5 switches tracking on. At each frame the true ``p_CT = R_WCᵀ (p_WT − p_WC)``
-    is *valid* when enabled, ``0 < |p_CT| <= max_range_m`` and the angle between
-    ``p_CT`` and the optical axis +z_C is at most ``fov_half_angle_deg``. After the
-    latency (the enable switch is sampled with the frame), a valid frame gives
-    ``p_CT = R(θ) p_CT_true + n_p`` (θ ~ N(0, σ_θ² I) a camera-orientation error,
-    ``n_p`` ~ N(0, σ_p² I)) and ``tracking = 1``; an invalid one ``tracking = 0``
-    with ``p_CT`` held at the last valid measurement (zero before the first).
-    Float-only ``LeafSystem``, simulation diagrams only.
+    takes ``fuselage_state[0:6]``); ``p_WT`` and ``p_WF`` (m), the points in W;
+    ``enabled`` (1): > 0.5 switches tracking on. At each frame the true
+    ``p_CT = R_WCᵀ (p_WT − p_WC)`` (likewise p_CF) is *valid* when enabled,
+    ``0 < |p_CT| <= max_range_m`` and the angle between ``p_CT`` and the optical axis
+    +z_C is at most ``fov_half_angle_deg``. After the latency (the enable switch is
+    sampled with the frame), a valid frame gives ``p_CT = R(θ) p_CT_true + n_p``
+    (θ ~ N(0, σ_θ² I): one camera-orientation error per frame, common to both points;
+    ``n_p`` ~ N(0, σ_p² I), per point) and ``tracking = 1``; an invalid one
+    ``tracking = 0`` with ``p_CT`` held at the last valid measurement (zero before the
+    first). The same for F (``p_CF``, ``fixing_tracking``). Float-only ``LeafSystem``,
+    simulation diagrams only.
 
     .. pydrake_system::
 
@@ -568,44 +613,62 @@ class VisionTracker(_SampledSensor):
         input_ports:
         - X_WC
         - p_WT
+        - p_WF
         - enabled
         output_ports:
         - p_CT
         - tracking
+        - p_CF
+        - fixing_tracking
+        - sample_time
     """
 
     def __init__(self, config: VisionConfig | None = None, *, seed: int = 0):
         config = copy.deepcopy(config) if config is not None else VisionConfig()
         config.validate("sensors.vision")
-        super().__init__(rate_hz=config.rate_hz, latency_s=config.latency_s, sample_size=4,
-                         outputs={"p_CT": 3, "tracking": 1}, noise_size=6, seed=seed, stream="vision")
+        super().__init__(rate_hz=config.rate_hz, latency_s=config.latency_s, sample_size=8,
+                         outputs={"p_CT": 3, "tracking": 1, "p_CF": 3, "fixing_tracking": 1}, noise_size=6,
+                         seed=seed, stream="vision")
         self._config = config
         self._cos_half_angle = math.cos(math.radians(config.fov_half_angle_deg))
+        # The second point's own position noise (the first point's stream stays as it was).
+        self._fixing_noise = _GaussianStream(seed, "vision.fixing", 3)
         # Camera pose [rpy_WC (rad); p_WC (m)].
         self._X_WC_port = self.DeclareVectorInputPort("X_WC", 6)
         # Target position in W, m.
         self._p_WT_port = self.DeclareVectorInputPort("p_WT", 3)
+        # The fixed feature's position in W, m.
+        self._p_WF_port = self.DeclareVectorInputPort("p_WF", 3)
         # Tracking switch: > 0.5 on.
         self._enabled_port = self.DeclareVectorInputPort("enabled", 1)
+
+    def _point(self, R_WC, p_WC, p_W, enabled):
+        p_C = R_WC.T @ (p_W - p_WC)
+        distance = float(np.linalg.norm(p_C))
+        valid = enabled and 0.0 < distance <= self._config.max_range_m and p_C[2] >= distance * self._cos_half_angle
+        return np.concatenate([p_C, [1.0 if valid else 0.0]])
 
     def _measure(self, context):
         X_WC = self._X_WC_port.Eval(context)
         R_WC = rotation_WH(X_WC[0:3])
-        p_CT = R_WC.T @ (self._p_WT_port.Eval(context) - X_WC[3:6])
-        distance = float(np.linalg.norm(p_CT))
-        valid = (self._enabled_port.Eval(context)[0] > 0.5
-                 and 0.0 < distance <= self._config.max_range_m
-                 and p_CT[2] >= distance * self._cos_half_angle)
-        return np.concatenate([p_CT, [1.0 if valid else 0.0]])
+        enabled = self._enabled_port.Eval(context)[0] > 0.5
+        return np.concatenate([self._point(R_WC, X_WC[3:6], self._p_WT_port.Eval(context), enabled),
+                               self._point(R_WC, X_WC[3:6], self._p_WF_port.Eval(context), enabled)])
 
     def _emit(self, delayed, noise, state):
         c = self._config
-        if delayed[3] > 0.5:
-            R = _rotation_from_vector(c.orientation_noise_std_rad * noise[0:3])
-            p_CT = R @ delayed[0:3] + c.position_noise_std_m * noise[3:6]
-            return {"p_CT": p_CT, "tracking": np.array([1.0])}
-        held = state.get_vector(self._output_indices["p_CT"]).CopyToVector()
-        return {"p_CT": held, "tracking": np.array([0.0])}
+        k = int(state.get_vector(self._count_index).GetAtIndex(0))
+        R = _rotation_from_vector(c.orientation_noise_std_rad * noise[0:3])
+        outputs = {}
+        for name, flag, values, point_noise in (("p_CT", "tracking", delayed[0:4], noise[3:6]),
+                                                ("p_CF", "fixing_tracking", delayed[4:8], self._fixing_noise(k))):
+            if values[3] > 0.5:
+                outputs[name] = R @ values[0:3] + c.position_noise_std_m * point_noise
+                outputs[flag] = np.array([1.0])
+            else:
+                outputs[name] = state.get_vector(self._output_indices[name]).CopyToVector()
+                outputs[flag] = np.array([0.0])
+        return outputs
 
 
 class CameraPose(LeafSystem):
