@@ -119,9 +119,12 @@ def RotorDynamics_(T):
     class Impl(LeafSystem_[T]):
         """Lift and hub torques behind first-order lags, plus the rotor's gyroscopic torque.
 
-        State (continuous): generated [lift (N, net force along z_H), roll torque, pitch torque, yaw torque
+        State: generated [lift (N, net force along z_H), roll torque, pitch torque, yaw torque
         (N m, frame H)]; each follows its command with a first-order lag of bandwidth
-        ``lift_bandwidth_hz`` / ``torque_bandwidth_hz`` / ``yaw_bandwidth_hz``.
+        ``lift_bandwidth_hz`` / ``torque_bandwidth_hz`` / ``yaw_bandwidth_hz``. Continuous
+        (``time_step`` 0, analysis diagrams), or discrete with period ``time_step`` (a
+        discrete plant's simulation): the lag's exact zero-order-hold discretisation
+        ``x ← e^{−ωT} x + (1 − e^{−ωT}) u``, the same response at the samples.
 
         Output ``spatial_force``: the wrench on the fuselage, about Ho, expressed in W:
         lift along each shaft at its hub; hub torques; yaw torque by the tail rotor's
@@ -143,9 +146,10 @@ def RotorDynamics_(T):
             - generated
         """
 
-        def _construct(self, layout: RotorLayout, rotor: RotorConfig, converter=None):
+        def _construct(self, layout: RotorLayout, rotor: RotorConfig, time_step: float = 0.0, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self._layout = layout
+            self._time_step = float(time_step)
             self._rotor = rotor.for_airframe(layout.airframe)
             self._h_H = layout.angular_momentum_H(rotor)
             self._thrust_per_lift = layout.thrust_per_lift
@@ -160,8 +164,16 @@ def RotorDynamics_(T):
             self._hub_port = self.DeclareVectorInputPort("hub_torque_command", 2)
             self._yaw_port = self.DeclareVectorInputPort("yaw_torque_command", 1)
             self._fuselage_port = self.DeclareVectorInputPort("fuselage_state", FUSELAGE_STATE_SIZE)
-            state_index = self.DeclareContinuousState(4)
-            state_only = {self.xc_ticket(), self._fuselage_port.ticket()}
+            if self._time_step > 0.0:
+                state_index = self.DeclareDiscreteState(4)
+                self._decay = np.exp(-self._rates * self._time_step)
+                self.DeclarePeriodicDiscreteUpdateEvent(self._time_step, 0.0, self._discrete_update)
+                state_ticket = self.xd_ticket()
+            else:
+                state_index = self.DeclareContinuousState(4)
+                state_ticket = self.xc_ticket()
+            self._state_index = state_index
+            state_only = {state_ticket, self._fuselage_port.ticket()}
             self.DeclareAbstractOutputPort(
                 "spatial_force", lambda: Value[List[ExternallyAppliedSpatialForce_[T]]]([]),
                 self._calc_spatial_force, prerequisites_of_calc=state_only)
@@ -170,7 +182,29 @@ def RotorDynamics_(T):
             self.DeclareStateOutputPort("generated", state_index)
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._layout, other._rotor, converter=converter)
+            Impl._construct(self, other._layout, other._rotor, other._time_step, converter=converter)
+
+        def _command(self, context):
+            return np.concatenate([self._lift_port.Eval(context), self._hub_port.Eval(context),
+                                   self._yaw_port.Eval(context)])
+
+        def generated(self, context) -> np.ndarray:
+            """The generated [lift, τx, τy, τz] (the state, continuous or discrete)."""
+            if self._time_step > 0.0:
+                return context.get_discrete_state(self._state_index).CopyToVector()
+            return context.get_continuous_state_vector().CopyToVector()
+
+        def set_generated(self, context, value) -> None:
+            """Sets the generated [lift, τx, τy, τz] in this system's ``context``."""
+            if self._time_step > 0.0:
+                context.SetDiscreteState(self._state_index, np.asarray(value, float))
+            else:
+                context.SetContinuousState(np.asarray(value, float))
+
+        def _discrete_update(self, context, state):
+            x = context.get_discrete_state(self._state_index).CopyToVector()
+            state.get_mutable_vector(self._state_index).SetFromVector(
+                self._decay * x + (1.0 - self._decay) * self._command(context))
 
         def _linear_wrench_map(self) -> np.ndarray:
             """(6, 4): [τ; f] in H per unit of each generated state [lift, τx, τy, τz].
@@ -189,14 +223,14 @@ def RotorDynamics_(T):
             return W
 
         def DoCalcTimeDerivatives(self, context, derivatives):
+            if self._time_step > 0.0:
+                return
             x = context.get_continuous_state_vector().CopyToVector()
-            command = np.concatenate([self._lift_port.Eval(context), self._hub_port.Eval(context),
-                                      self._yaw_port.Eval(context)])
-            derivatives.get_mutable_vector().SetFromVector(self._rates * (command - x))
+            derivatives.get_mutable_vector().SetFromVector(self._rates * (self._command(context) - x))
 
         def wrench_H_and_rotation(self, context):
             """([τ; f] about Ho in H, R_WH) from the generated state and the fuselage motion."""
-            x = context.get_continuous_state_vector().CopyToVector()
+            x = self.generated(context)
             s = self._fuselage_port.Eval(context)
             R_WH = rotation_WH(s[0:3])
             w_H = R_WH.T @ s[6:9]

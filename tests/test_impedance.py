@@ -339,9 +339,8 @@ def test_protection_wall_repels_and_lets_the_end_effector_slide():
     q0 = scenario.initial_arm_pose()
     config = ImpedanceConfig()
     probe = CartesianImpedanceController(scenario, config)
-    am_context = probe._nominal  # the controller's model: X_Wm at the fixed fuselage pose
-    X_Wm = am_context.plant.CalcRelativeTransform(am_context.context, am_context.plant.world_frame(),
-                                                  am_context.plant.get_frame(am_context.handles.frame_m.index()))
+    am = make_nominal_plant(scenario)  # X_Wm at the fixed fuselage pose (H = W)
+    X_Wm = am.plant.CalcRelativeTransform(am.plant.CreateDefaultContext(), am.plant.world_frame(), am.frame_m)
     p_m0 = X_Wm.inverse().multiply(probe.ee_target_here(np.zeros(12), np.r_[q0, np.zeros(7)])[0:3])
     gap = 0.03  # m, wall in front of the tcp along x_m
     config.wall = ProtectionWallConfig(enabled=True, normal_m=[-1.0, 0.0, 0.0], offset_m=-(p_m0[0] + gap))

@@ -46,15 +46,14 @@ import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.math import RollPitchYaw, inv
-from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..config import ConfigError, ImpedanceConfig, ProtectionWallConfig, Scenario  # noqa: F401 (re-export)
 from ..frames import (ARM_STATE_SIZE, FUSELAGE_STATE_SIZE, NUM_ARM_JOINTS, cross3, distance_to_plane,
-                      horizontal_offset_from_axis, rotation_WH, wrap_angle)
-from .nominal import NUMERIC_SCALARS, NominalModel
+                      horizontal_offset_from_axis, rotation_WH, rpy_from_rotation, wrap_angle)
+from . import lwr_kernel
+from .nominal import NUMERIC_SCALARS, NominalModel, chain_model
 
 _Z = np.array([0.0, 0.0, 1.0])
 
@@ -67,28 +66,37 @@ def ee_target_vector(p_WE, rpy_WE, v_WE_W=(0.0, 0.0, 0.0), w_WE_W=(0.0, 0.0, 0.0
     return np.concatenate([np.asarray(x, float).ravel() for x in (p_WE, rpy_WE, v_WE_W, w_WE_W)])
 
 
-def _orientation_error(R_WEd, R_WE):
-    """2 sin(θ/2) k (in W) for R_WEd R_WEᵀ = exp(θ k×): rotates E toward the target."""
-    R = R_WEd @ R_WE.T
-    vee = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    # 1 + tr R = 4 cos²(θ/2); bounded away from 0 so that θ → π stays finite.
-    c = 1.0 + R[0, 0] + R[1, 1] + R[2, 2]
-    if c < 1e-6:
-        c = c * 0.0 + 1e-6
-    return vee / np.sqrt(c)
+def _law_parameters(config: ImpedanceConfig, am, gravity_m_s2: float) -> np.ndarray:
+    """The law's parameter vector (lwr_kernel's layout) from the configuration and the arm."""
+    P = np.zeros(lwr_kernel.N_PARAMETERS)
+    P[lwr_kernel.P_K:lwr_kernel.P_K + 6] = config.stiffness_diag
+    P[lwr_kernel.P_D:lwr_kernel.P_D + 6] = config.damping_diag
+    P[lwr_kernel.P_COG_K], P[lwr_kernel.P_COG_C] = config.cog_stiffness_N_m, config.cog_damping_N_s_m
+    P[lwr_kernel.P_NS_DAMPING] = config.null_space_damping_N_m_s_rad
+    P[lwr_kernel.P_LIMIT_K] = config.joint_limit_stiffness_N_m_rad
+    P[lwr_kernel.P_PINV] = config.pinv_damping
+    wall = config.wall
+    P[lwr_kernel.P_WALL_ON] = 1.0 if wall.enabled else 0.0
+    P[lwr_kernel.P_WALL_OFFSET], P[lwr_kernel.P_WALL_K], P[lwr_kernel.P_WALL_C] = (
+        wall.offset_m, wall.stiffness_N_m, wall.damping_N_s_m)
+    P[lwr_kernel.P_WALL_N:lwr_kernel.P_WALL_N + 3] = np.asarray(wall.normal_m, float) / np.linalg.norm(wall.normal_m)
+    P[lwr_kernel.P_PLANE_N:lwr_kernel.P_PLANE_N + 3] = (np.asarray(config.plane_normal_H, float)
+                                                        / np.linalg.norm(config.plane_normal_H))
+    P[lwr_kernel.P_PLANE_P:lwr_kernel.P_PLANE_P + 3] = config.plane_point_H_m
+    P[lwr_kernel.P_YAW_MODE] = 1.0 if config.mode == "yaw_axis" else 0.0
+    P[lwr_kernel.P_AT_COG] = 1.0 if config.cog_force_point == "cog" else 0.0
+    P[lwr_kernel.P_YAW_HOME_K] = config.yaw_home_stiffness_N_m_rad
+    P[lwr_kernel.P_GRAVITY] = gravity_m_s2
+    margin = config.joint_limit_margin_rad
+    P[lwr_kernel.P_Q_LOW:lwr_kernel.P_Q_LOW + 7] = [j.position_lower_limits()[0] + margin for j in am.arm_joints]
+    P[lwr_kernel.P_Q_HIGH:lwr_kernel.P_Q_HIGH + 7] = [j.position_upper_limits()[0] - margin for j in am.arm_joints]
+    limits = [am.plant.GetJointActuatorByName(j.name(), am.arm).effort_limit() for j in am.arm_joints]
+    P[lwr_kernel.P_TAU_LIMIT:lwr_kernel.P_TAU_LIMIT + 7] = config.torque_limit_fraction * np.asarray(limits)
+    return P
 
 
-def _damped_pinv(J, damping: float):
-    """Jᵀ (J Jᵀ + λ² I)⁻¹ for any scalar type (λ = 0: Moore–Penrose of a full-row-rank J)."""
-    rows = J.shape[0]
-    A = J @ J.T + (damping * damping) * np.eye(rows)
-    if J.dtype == object:
-        return J.T @ inv(A)
-    return np.linalg.solve(A, J).T  # A is symmetric: (A⁻¹ J)ᵀ = Jᵀ A⁻¹
-
-
-# float and AutoDiffXd only: a symbolic MultibodyPlant inside would make Drake's
-# feedthrough inspection (and every symbolic use) intractably slow.
+# float and AutoDiffXd only: the law branches on values (wall contact, joint limits, the
+# torque clip), which symbolic expressions cannot decide.
 @TemplateSystem.define("CartesianImpedanceController_", T_list=NUMERIC_SCALARS)
 def CartesianImpedanceController_(T):
 
@@ -147,32 +155,18 @@ def CartesianImpedanceController_(T):
             LeafSystem_[T].__init__(self, converter)
             config.validate()
             self._scenario, self._config = scenario, config
-            self._nominal = NominalModel(scenario, T)
-            plant, am = self._nominal.plant, self._nominal.handles
-            self._W = plant.world_frame()
-            self._E = plant.get_frame(am.frame_E.index())
-            self._m = plant.get_frame(am.frame_m.index())
-            self._elbow = plant.get_frame(am.arm_bodies[4].body_frame().index())
-            self._fuselage = plant.get_body(am.fuselage.index())
-            self._instances = am.arm_and_gripper_instances()
-            self._arm_v = np.array([plant.get_joint(j.index()).velocity_start() for j in am.arm_joints])
-            limits = [am.plant.GetJointActuatorByName(j.name(), am.arm).effort_limit()
-                      for j in am.arm_joints]
-            self._torque_limit = config.torque_limit_fraction * np.asarray(limits)
-            margin = config.joint_limit_margin_rad
-            self._q_low = np.array([j.position_lower_limits()[0] + margin for j in am.arm_joints])
-            self._q_high = np.array([j.position_upper_limits()[0] - margin for j in am.arm_joints])
-            self._K = np.asarray(config.stiffness_diag, float)
-            self._D = np.asarray(config.damping_diag, float)
+            am = NominalModel(scenario).handles  # the controller's own model of the arm
+            self._chain = chain_model(scenario)
+            self._chain_arrays = self._chain.arrays()
+            self._parameters = _law_parameters(config, am, scenario.gravity_m_s2)
+            self._law = lwr_kernel.COMPILED["impedance_law"] if T is float else lwr_kernel.impedance_law
+            self._points = lwr_kernel.COMPILED["chain_points"] if T is float else lwr_kernel.chain_points
+            self._yaw_mode = config.mode == "yaw_axis"
+            self._target_in_base = config.target_frame == "base"
+            self._R_Hm, self._p_Hm = self._chain.R_Hm, self._chain.p_Hm
             normal = np.asarray(config.plane_normal_H, float)
             self._n_H = normal / np.linalg.norm(normal)
             self._p_H = np.asarray(config.plane_point_H_m, float)
-            wall = config.wall
-            self._wall_n_m = np.asarray(wall.normal_m, float) / np.linalg.norm(wall.normal_m)
-            self._yaw_mode = config.mode == "yaw_axis"
-            self._target_in_base = config.target_frame == "base"
-            X_Hm = am.plant.CalcRelativeTransform(am.plant.CreateDefaultContext(), am.fuselage.body_frame(), am.frame_m)
-            self._R_Hm, self._p_Hm = X_Hm.rotation().matrix(), X_Hm.translation()
 
             self._arm_port = self.DeclareVectorInputPort("arm_state", ARM_STATE_SIZE)
             self._fuselage_port = self.DeclareVectorInputPort("fuselage_state", FUSELAGE_STATE_SIZE)
@@ -201,37 +195,29 @@ def CartesianImpedanceController_(T):
             Impl._construct(self, other._scenario, other._config, converter=converter)
 
         # ----------------------------------------------------------------------------
-        def _set_state(self, context):
-            arm = self._arm_port.Eval(context)
-            s = self._fuselage_port.Eval(context)
-            self._nominal.set_state(s, arm)
-            return arm, s
+        def _inputs(self, context):
+            """(arm_state, fuselage_state) as arrays of this system's scalar type."""
+            return np.asarray(self._arm_port.Eval(context)), np.asarray(self._fuselage_port.Eval(context))
 
-        def _cog(self, s, r=None):
-            """(r_CoG in W, d: vector from P or the yaw axis to the CoG, signed or
-            horizontal distance, unit normal of P in W or None); ``r``: the CoG if known."""
-            r = r if r is not None else self._nominal.arm_cog_W()
-            if self._yaw_mode:
-                d, distance = horizontal_offset_from_axis(r, s[3:6])
-                return r, d, distance, None
-            distance, n_W = distance_to_plane(r, rotation_WH(s[0:3]), s[3:6], self._n_H, self._p_H)
-            return r, distance * n_W, distance, n_W
+        def _chain_points(self, context):
+            arm, s = self._inputs(context)
+            return self._points(*self._chain_arrays, s, arm[0:7])
 
         def _calc_cog_distance(self, context, output):
-            _, s = self._set_state(context)
-            output.SetFromVector([self._cog(s)[2]])
+            _, s = self._inputs(context)
+            r = self._chain_points(context)[3]
+            if self._yaw_mode:
+                output.SetFromVector([horizontal_offset_from_axis(r, s[3:6])[1]])
+            else:
+                output.SetFromVector([distance_to_plane(r, rotation_WH(s[0:3]), s[3:6], self._n_H, self._p_H)[0]])
 
         def _calc_position_error(self, context, output):
-            _, s = self._set_state(context)
-            plant, pc = self._nominal.plant, self._nominal.context
-            p_WE = plant.CalcRelativeTransform(pc, self._W, self._E).translation()
+            _, s = self._inputs(context)
+            p_WE = self._chain_points(context)[0]
             output.SetFromVector(self._target_W(self._target_port.Eval(context), s)[0] - p_WE)
 
         def _calc_position_m(self, context, output):
-            arm = self._arm_port.Eval(context)
-            self._nominal.set_state(self._fuselage_port.Eval(context), arm)
-            plant, pc = self._nominal.plant, self._nominal.context
-            output.SetFromVector(plant.CalcRelativeTransform(pc, self._m, self._E).translation())
+            output.SetFromVector(self._chain_points(context)[2])
 
         def _target_W(self, target, s):
             """(p_WEd, R_WEd, v_WEd_W, w_WEd_W) of the ``ee_target`` input; a target in the
@@ -281,134 +267,28 @@ def CartesianImpedanceController_(T):
             value.set_value(self._compute(context))
 
         def _compute(self, context) -> dict:
-            cfg = self._config
-            arm, s = self._set_state(context)
-            target = self._target_port.Eval(context)
-            kinematics = self._kinematics()
-            F_W = self._cartesian_wrench(kinematics, self._target_W(target, s))
-            J_q = kinematics["J_q"]
-            tau_cart = J_q.T @ F_W
-            tau_wall = self._wall_torque(kinematics, arm)
-            tau_cog, f_cog, joint_damping = self._cog_torque(kinematics, arm, s)
-            J_pinv = _damped_pinv(J_q, cfg.pinv_damping)
-            tau_nsp = tau_cog - (J_pinv @ J_q).T @ tau_cog
-            gravity = self._nominal.arm_gravity_compensation()
-            unclipped = tau_cart + tau_wall + tau_nsp + gravity
-            if T is float:
-                total = np.clip(unclipped, -self._torque_limit, self._torque_limit)
-            else:
-                total = np.array([min(max(t, T(-lim)), T(lim)) for t, lim in zip(unclipped, self._torque_limit)])
-            terms = dict(cartesian=tau_cart, wall=tau_wall, null_space=tau_nsp, cog=tau_cog, gravity=gravity,
-                         unclipped=unclipped, total=total, J=J_q, J_pinv=J_pinv, cog_force=f_cog, wrench_W=F_W)
+            arm, s = self._inputs(context)
+            p_d, R_d, v_d, w_d = self._target_W(self._target_port.Eval(context), s)
+            home = context.get_numeric_parameter(self._yaw_home_index)[0] if self._yaw_mode else 0.0
+            result = self._law(*self._chain_arrays, self._parameters, s, arm, np.asarray(p_d), np.asarray(R_d),
+                               np.asarray(v_d), np.asarray(w_d), home)
+            (total, unclipped, cartesian, wall, null_space, cog, gravity, J, J_pinv, cog_force, wrench, p_WE, p_mE,
+             cog_distance, yaw_torque, J_8, J_8_pinv, null_space_8, cog_8) = result
+            terms = dict(cartesian=cartesian, wall=wall, null_space=null_space, cog=cog, gravity=gravity,
+                         unclipped=unclipped, total=total, J=J, J_pinv=J_pinv, cog_force=cog_force, wrench_W=wrench)
             if self._yaw_mode:
-                terms.update(self._yaw_chain(context, kinematics, s, f_cog, joint_damping))
+                terms.update(J_8=J_8, J_8_pinv=J_8_pinv, cog_8=cog_8, null_space_8=null_space_8, yaw_torque=yaw_torque,
+                             yaw=s[2])
             return terms
-
-        def _kinematics(self) -> dict:
-            """Poses and Jacobians of the nominal model at the set state: E's pose X_WE
-            (p_WE, R_WE), R_Wm, p_WmO, E's spatial velocity V_WE ([w; v]), J_q (6×7, rows
-            [v; w], arm joints only), the CoG r and its Jacobian J_cog (3×7), and the
-            force point of f_CoG: its position p_W4 and Jacobian J_4 (3×7)."""
-            plant, pc, zero3 = self._nominal.plant, self._nominal.context, np.zeros(3)
-            X_WE = plant.CalcRelativeTransform(pc, self._W, self._E)
-            X_Wm = plant.CalcRelativeTransform(pc, self._W, self._m)
-            J_full = plant.CalcJacobianSpatialVelocity(pc, JacobianWrtVariable.kV, self._E, zero3, self._W, self._W)
-            J_cog = plant.CalcJacobianCenterOfMassTranslationalVelocity(
-                pc, self._instances, JacobianWrtVariable.kV, self._W, self._W)[:, self._arm_v]
-            r = self._nominal.arm_cog_W()
-            if self._config.cog_force_point == "cog":
-                J_4, p_W4 = J_cog, r
-            else:
-                J_4 = plant.CalcJacobianTranslationalVelocity(
-                    pc, JacobianWrtVariable.kV, self._elbow, zero3, self._W, self._W)[:, self._arm_v]
-                p_W4 = plant.CalcRelativeTransform(pc, self._W, self._elbow).translation()
-            return dict(p_WE=X_WE.translation(), R_WE=X_WE.rotation().matrix(), R_Wm=X_Wm.rotation().matrix(),
-                        p_WmO=X_Wm.translation(), V_WE=J_full @ plant.GetVelocities(pc),
-                        J_q=np.vstack([J_full[3:6][:, self._arm_v], J_full[0:3][:, self._arm_v]]),
-                        r=r, J_cog=J_cog, J_4=J_4, p_W4=p_W4)
-
-        def _cartesian_wrench(self, k: dict, target_W) -> np.ndarray:
-            """The impedance wrench of eq. (12), [force; torque] in W, for the target pose
-            and twist ``target_W`` (p, R, v, w in W); gains diagonal in m."""
-            p_d, R_WEd, v_d, w_d = target_W
-            R_Wm, V_WE = k["R_Wm"], k["V_WE"]
-            error_W = np.concatenate([p_d - k["p_WE"], _orientation_error(R_WEd, k["R_WE"])])
-            rate_error_W = np.concatenate([v_d - V_WE[3:6], w_d - V_WE[0:3]])
-            F_m = (self._K * np.concatenate([R_Wm.T @ error_W[:3], R_Wm.T @ error_W[3:]])
-                   + self._D * np.concatenate([R_Wm.T @ rate_error_W[:3], R_Wm.T @ rate_error_W[3:]]))
-            return np.concatenate([R_Wm @ F_m[:3], R_Wm @ F_m[3:]])
-
-        def _wall_torque(self, k: dict, arm) -> np.ndarray:
-            """The protection wall, fixed in m: a normal force on E only, so it slides."""
-            wall = self._config.wall
-            tau = np.array([0.0 * arm[0]] * NUM_ARM_JOINTS)
-            if not wall.enabled:
-                return tau
-            n_W = k["R_Wm"] @ self._wall_n_m
-            penetration = wall.offset_m - n_W @ (k["p_WE"] - k["p_WmO"])
-            if penetration > 0:
-                v_rel_W = k["J_q"][0:3] @ arm[7:]  # E's velocity relative to m, in W
-                force = wall.stiffness_N_m * penetration - wall.damping_N_s_m * (n_W @ v_rel_W)
-                if force > 0:  # a wall pushes, never pulls
-                    tau = k["J_q"][0:3].T @ (force * n_W)
-            return tau
-
-        def _cog_torque(self, k: dict, arm, s):
-            """(τ_CoG = J_4ᵀ f_CoG + self-motion damping + joint-limit avoidance, f_CoG,
-            the joint terms) of eqs. (13)–(15), before the projection of eq. (16)."""
-            cfg, v_arm = self._config, arm[7:]
-            r, d, _, n_P = self._cog(s, k["r"])
-            v_cog = k["J_cog"] @ v_arm  # CoG velocity relative to the fuselage, in W
-            if self._yaw_mode:
-                d_dot = (v_cog + s[8] * cross3(_Z, r - s[3:6])) * np.array([1.0, 1.0, 0.0])
-            else:
-                d_dot = n_P * (n_P @ v_cog)
-            f_cog = -cfg.cog_stiffness_N_m * d - cfg.cog_damping_N_s_m * d_dot
-            joint_terms = -cfg.null_space_damping_N_m_s_rad * v_arm + self._joint_limit_torque(arm[:7])
-            return k["J_4"].T @ f_cog + joint_terms, f_cog, joint_terms
-
-        def _yaw_chain(self, context, k: dict, s, f_cog, joint_terms) -> dict:
-            """Mode yaw_axis: the 8-joint chain [yaw, q1..q7] (the Jacobians get the yaw
-            column) and the yaw joint's share τ_ψ of its null-space torque."""
-            cfg, p_WHo = self._config, s[3:6]
-            col_E = np.concatenate([cross3(_Z, k["p_WE"] - p_WHo), _Z])
-            J_8 = np.hstack([col_E.reshape(6, 1), k["J_q"]])
-            J_4_8 = np.hstack([cross3(_Z, k["p_W4"] - p_WHo).reshape(3, 1), k["J_4"]])
-            # The yaw joint's own null-space task: a weak spring to the home heading.
-            # With the CoG on the axis, yawing does not move the CoG, and without
-            # it that self-motion is neutral (λ ≈ 4e-6: no isolated equilibrium).
-            home = context.get_numeric_parameter(self._yaw_home_index)[0]
-            tau_home = -cfg.yaw_home_stiffness_N_m_rad * wrap_angle(s[2] - home)
-            tau_cog_8 = J_4_8.T @ f_cog + np.concatenate([[tau_home], joint_terms])
-            J_8_pinv = _damped_pinv(J_8, cfg.pinv_damping)
-            tau_nsp_8 = tau_cog_8 - (J_8_pinv @ J_8).T @ tau_cog_8
-            return dict(J_8=J_8, J_8_pinv=J_8_pinv, cog_8=tau_cog_8, null_space_8=tau_nsp_8,
-                        yaw_torque=tau_nsp_8[0], yaw=s[2])
-
-        def _joint_limit_torque(self, q):
-            """Null-space joint-limit avoidance: −k (q − (limit ∓ margin)) inside the margin."""
-            k = self._config.joint_limit_stiffness_N_m_rad
-            if T is float:
-                return -k * (np.maximum(q - self._q_high, 0.0) + np.minimum(q - self._q_low, 0.0))
-            result = []
-            for qi, low, high in zip(q, self._q_low, self._q_high):
-                if qi > high:
-                    result.append(-k * (qi - high))
-                elif qi < low:
-                    result.append(-k * (qi - low))
-                else:
-                    result.append(0.0 * qi)
-            return np.array(result)
 
         # ----------------------------------------------------------------------------
         def ee_target_here(self, fuselage_state, arm_state) -> np.ndarray:
             """The ``ee_target`` (12, zero twist) that is E's current world pose (float)."""
             if T is not float:
                 raise TypeError("ee_target_here is for the float controller")
-            self._nominal.set_state(np.asarray(fuselage_state, float), np.asarray(arm_state, float))
-            plant, pc = self._nominal.plant, self._nominal.context
-            X_WE = plant.CalcRelativeTransform(pc, self._W, self._E)
-            return ee_target_vector(X_WE.translation(), RollPitchYaw(X_WE.rotation()).vector())
+            p_WE, R_WE, _, _ = self._points(*self._chain_arrays, np.asarray(fuselage_state, float),
+                                            np.asarray(arm_state, float)[0:7])
+            return ee_target_vector(p_WE, rpy_from_rotation(R_WE))
 
     return Impl
 

@@ -42,6 +42,22 @@ def _nominal_plant(scenario: Scenario, T):
     return am, entry[T]
 
 
+_CHAINS: OrderedDict = OrderedDict()
+
+
+def chain_model(scenario: Scenario):
+    """The arm's kinematic and mass data (``lwr_kernel.ChainModel``) of the nominal model
+    of ``scenario``, read once per scenario."""
+    from .lwr_kernel import ChainModel
+    key = repr(scenario)
+    if key not in _CHAINS:
+        _CHAINS[key] = ChainModel.from_plant(NominalModel(scenario).handles)
+        if len(_CHAINS) > _PLANTS_KEPT:
+            _CHAINS.popitem(last=False)
+    _CHAINS.move_to_end(key)
+    return _CHAINS[key]
+
+
 class NominalModel:
     """The nominal helicopter + arm (no scene) as a ``MultibodyPlant_[T]`` with its context.
 
