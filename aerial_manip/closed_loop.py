@@ -17,7 +17,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
 from pydrake.systems.framework import DiagramBuilder, OutputPort
 from pydrake.systems.primitives import ZeroOrderHold
 
-from .config import ControllerRates, RotorConfig, Scenario
+from .config import ConfigError, ControllerRates, RotorConfig, Scenario
 from .control.arm import JointHoldController
 from .control.helicopter import AttitudeController, Compensator, HelicopterModel, PositionController, YawController
 from .control.impedance import CartesianImpedanceController, JointTorqueLag
@@ -43,13 +43,20 @@ class HelicopterSystems:
         ``root_context``. Both rotor models keep the lift first."""
         weight = self.model.total_mass_kg * gravity_m_s2
         rotor_context = self.rotor.GetMyContextFromRoot(root_context)
-        rotor_context.SetContinuousState(np.r_[weight, np.zeros(rotor_context.num_continuous_states() - 1)])
+        if isinstance(self.rotor, RotorDynamics):
+            self.rotor.set_generated(rotor_context, [weight, 0.0, 0.0, 0.0])
+        else:
+            rotor_context.SetContinuousState(np.r_[weight, np.zeros(rotor_context.num_continuous_states() - 1)])
 
 
-def add_sample_hold(builder: DiagramBuilder, source: OutputPort, rate_hz: float | None, name: str) -> OutputPort:
+def add_sample_hold(builder: DiagramBuilder, source: OutputPort, rate_hz: float | None, name: str,
+                    plant_time_step: float = 0.0) -> OutputPort:
     """``source`` through a zero-order hold at ``rate_hz`` (a sampled controller's output),
-    or ``source`` itself when ``rate_hz`` is None (continuous)."""
-    if rate_hz is None:
+    or ``source`` itself when ``rate_hz`` is None (continuous) or its period is the
+    discrete plant's ``plant_time_step``: the plant's step holds its inputs already, and a
+    hold in front would add a step of delay (both update at the same instants, the
+    plant from the hold's value before its update)."""
+    if rate_hz is None or (plant_time_step > 0.0 and abs(1.0 / rate_hz - plant_time_step) <= 1e-12):
         return source
     hold = builder.AddNamedSystem(name, ZeroOrderHold(1.0 / rate_hz, source.size()))
     builder.Connect(source, hold.get_input_port())
@@ -73,7 +80,7 @@ def add_helicopter(builder: DiagramBuilder, am: AerialManipulator, scenario: Sce
                    arm_state: OutputPort | None = None, rates: ControllerRates | None = None,
                    extra_forces: Sequence[Union[OutputPort, Callable[[object], OutputPort]]] = (),
                    true_rotor: RotorConfig | None = None,
-                   open_attitude_loop: bool = False) -> HelicopterSystems:
+                   open_attitude_loop: bool = False, time_step: float = 0.0) -> HelicopterSystems:
     """Adds the rotor and the position, attitude and yaw loops (and C when configured),
     wired to the plant.
 
@@ -91,6 +98,8 @@ def add_helicopter(builder: DiagramBuilder, am: AerialManipulator, scenario: Sce
       its spatial-force output; it is called once the rotor exists.
     - ``true_rotor``: the rotor the physics runs (a robustness study's perturbed one);
       the controllers know ``scenario.rotor``.
+    - ``time_step``: the plant's period (s) when it is discrete; the rotor's lags are then
+      discrete too (their exact sampled form), 0: continuous.
 
     Leaves unconnected: ``helicopter.position_controller`` ``position_target``,
     ``helicopter.yaw_controller`` ``yaw_target`` (and, with the attitude loop open,
@@ -105,8 +114,14 @@ def add_helicopter(builder: DiagramBuilder, am: AerialManipulator, scenario: Sce
     arm_state = arm_state if arm_state is not None else plant.get_state_output_port(am.arm)
     true_rotor = true_rotor if true_rotor is not None else scenario.rotor
     add = builder.AddNamedSystem
-    rotor_class = FlappingRotorDynamics if true_rotor.model == "flapping" else RotorDynamics
-    rotor = add("helicopter.rotor", rotor_class(rotor_layout(am, true_rotor), true_rotor))
+    if true_rotor.model == "flapping":
+        if time_step > 0.0:
+            raise ConfigError("scenario.rotor.model: the flapping rotor runs with a continuous plant only "
+                              "(its blade modes need an error-controlled integrator); set the simulation's "
+                              "plant time step to 0")
+        rotor = add("helicopter.rotor", FlappingRotorDynamics(rotor_layout(am, true_rotor), true_rotor))
+    else:
+        rotor = add("helicopter.rotor", RotorDynamics(rotor_layout(am, true_rotor), true_rotor, time_step))
     position = add("helicopter.position_controller", PositionController(model, gains))
     attitude = add("helicopter.attitude_controller",
                    AttitudeController(model, gains, scenario, open_attitude_loop))
@@ -116,7 +131,7 @@ def add_helicopter(builder: DiagramBuilder, am: AerialManipulator, scenario: Sce
         builder.Connect(fuselage_state, system.GetInputPort("fuselage_state"))
 
     def sampled(port, rate, name):
-        return add_sample_hold(builder, port, rate, f"helicopter.zoh.{name}")
+        return add_sample_hold(builder, port, rate, f"helicopter.zoh.{name}", time_step)
 
     position_hz = rates.position_hz if rates is not None else None
     builder.Connect(sampled(position.GetOutputPort("lift_command"), position_hz, "lift"),
@@ -159,14 +174,16 @@ class ArmSystems:
 
 def add_arm_controller(builder: DiagramBuilder, am: AerialManipulator, scenario: Scenario, *,
                        arm_state: OutputPort | None = None, fuselage_state: OutputPort | None = None,
-                       rate_hz: float | None = None) -> ArmSystems:
+                       rate_hz: float | None = None, time_step: float = 0.0) -> ArmSystems:
     """Adds the arm's controller, wired to the plant's actuation: the joint hold (PD +
     gravity compensation) when ``scenario.coupling`` is "none", else the Cartesian
     impedance controller (its ``ee_target`` input left unconnected), behind the joint
     torque lag when ``impedance.torque_lag_s`` > 0.
 
     ``arm_state`` / ``fuselage_state``: what it reads (default the true states);
-    ``rate_hz``: its output sampled through a zero-order hold (None: continuous).
+    ``rate_hz``: its output sampled through a zero-order hold (None: continuous);
+    ``time_step``: the discrete plant's period (s; its states, the yaw integrator and the
+    torque lag, become discrete), 0: continuous.
     """
     plant = am.plant
     arm_state = arm_state if arm_state is not None else plant.get_state_output_port(am.arm)
@@ -174,15 +191,16 @@ def add_arm_controller(builder: DiagramBuilder, am: AerialManipulator, scenario:
     impedance = scenario.coupling != "none"
     if impedance:
         controller = builder.AddNamedSystem("arm.impedance_controller",
-                                            CartesianImpedanceController(scenario, scenario.impedance))
+                                            CartesianImpedanceController(scenario, scenario.impedance, time_step))
     else:
         controller = builder.AddNamedSystem("arm.hold_controller", JointHoldController(
             scenario, scenario.initial_arm_pose(), scenario.arm_hold))
     builder.Connect(arm_state, controller.GetInputPort("arm_state"))
     builder.Connect(fuselage_state, controller.GetInputPort("fuselage_state"))
-    torque = add_sample_hold(builder, controller.GetOutputPort("arm_torque"), rate_hz, "arm.zoh.torque")
+    torque = add_sample_hold(builder, controller.GetOutputPort("arm_torque"), rate_hz, "arm.zoh.torque", time_step)
     if impedance and scenario.impedance.torque_lag_s > 0:
-        lag = builder.AddNamedSystem("arm.torque_loop", JointTorqueLag(scenario.impedance.torque_lag_s))
+        lag = builder.AddNamedSystem("arm.torque_loop", JointTorqueLag(scenario.impedance.torque_lag_s,
+                                                                       time_step=time_step))
         builder.Connect(torque, lag.GetInputPort("torque_command"))
         torque = lag.GetOutputPort("torque")
     builder.Connect(torque, plant.get_actuation_input_port(am.arm))

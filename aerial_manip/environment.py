@@ -34,8 +34,9 @@ def PoleJam_(T):
     class Impl(LeafSystem_[T]):
         """Friction force of the fixing on the pole, along the pole_slide joint.
 
-        Input ``pole_state`` (2: slide position m, rate m/s). State: [x_s (m), loosened (1)].
-        Output ``generalized_force`` (the plant's full velocity size; only the pole_slide
+        Input ``pole_state`` (2: slide position m, rate m/s). State: [x_s (m), loosened (1)],
+        continuous (``time_step`` 0) or discrete with period ``time_step`` (s; explicit Euler
+        of the same rates, stable while ``slip_rate_1_s · time_step`` < 2). Output ``generalized_force`` (the plant's full velocity size; only the pole_slide
         entry is non-zero, N) for the plant's ``applied_generalized_force`` input, and
         ``friction_force`` (1, N, on the pole along its axis).
 
@@ -50,18 +51,29 @@ def PoleJam_(T):
         """
 
         def _construct(self, config: SceneConfig, num_velocities: int, slide_velocity_index: int,
-                       converter=None):
+                       time_step: float = 0.0, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self._config, self._nv, self._index = config, int(num_velocities), int(slide_velocity_index)
+            self._time_step = float(time_step)
             self._state_port = self.DeclareVectorInputPort("pole_state", 2)
-            self.DeclareContinuousState(2)
-            deps = {self.xc_ticket(), self._state_port.ticket()}
+            if self._time_step > 0.0:
+                self.DeclareDiscreteState(2)
+                self.DeclarePeriodicDiscreteUpdateEvent(self._time_step, 0.0, self._discrete_update)
+                deps = {self.xd_ticket(), self._state_port.ticket()}
+            else:
+                self.DeclareContinuousState(2)
+                deps = {self.xc_ticket(), self._state_port.ticket()}
             self.DeclareVectorOutputPort("generalized_force", self._nv, self._calc_generalized,
                                          prerequisites_of_calc=deps)
             self.DeclareVectorOutputPort("friction_force", 1, self._calc_force, prerequisites_of_calc=deps)
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._config, other._nv, other._index, converter=converter)
+            Impl._construct(self, other._config, other._nv, other._index, other._time_step, converter=converter)
+
+        def _state(self, context):
+            if self._time_step > 0.0:
+                return context.get_discrete_state_vector().CopyToVector()
+            return context.get_continuous_state_vector().CopyToVector()
 
         def threshold(self, position, loosened):
             """Friction threshold, N: breakaway → sliding as the pole loosens; 0 once out."""
@@ -73,7 +85,7 @@ def PoleJam_(T):
         def _spring(self, context):
             c = self._config
             q, v = self._state_port.Eval(context)
-            x_s, loosened = context.get_continuous_state_vector().CopyToVector()
+            x_s, loosened = self._state(context)
             return q, v, x_s, loosened, -c.jam_stiffness_N_m * (q - x_s)
 
         def force(self, context):
@@ -84,7 +96,8 @@ def PoleJam_(T):
                 return np.sign(spring) * threshold if threshold > 0 else 0.0 * spring
             return spring - self._config.jam_damping_N_s_m * v
 
-        def DoCalcTimeDerivatives(self, context, derivatives):
+        def _rates(self, context):
+            """[ẋ_s (m/s), loosening rate (1/s)]."""
             c = self._config
             q, v, x_s, loosened, spring = self._spring(context)
             threshold = self.threshold(q, loosened)
@@ -94,8 +107,17 @@ def PoleJam_(T):
                 slip = c.slip_rate_1_s * excess / c.jam_stiffness_N_m * np.sign(q - x_s)
             else:
                 slip = 0.0 * x_s
-            loosen = abs(slip) / c.release_length_m * (1.0 - loosened)
-            derivatives.get_mutable_vector().SetFromVector([slip, loosen])
+            return [slip, abs(slip) / c.release_length_m * (1.0 - loosened)]
+
+        def DoCalcTimeDerivatives(self, context, derivatives):
+            if self._time_step == 0.0:
+                derivatives.get_mutable_vector().SetFromVector(self._rates(context))
+
+        def _discrete_update(self, context, state):
+            x_s, loosened = self._state(context)
+            slip, loosen = self._rates(context)
+            state.get_mutable_vector().SetFromVector(
+                [x_s + self._time_step * slip, min(loosened + self._time_step * loosen, 1.0)])
 
         def _calc_force(self, context, output):
             output.SetFromVector([self.force(context)])
@@ -175,6 +197,9 @@ def GraspCoupling_(T):
             output.SetFromVector(self.grasp_force_W(context))
 
         def _calc_forces(self, context, output):
+            if T is float and self._grasp.Eval(context)[0] == 0.0:
+                output.set_value([])  # open gripper: no force (the plant's input takes an empty list)
+                return
             force = self.grasp_force_W(context)
             zero = 0.0 * force
             on_gripper = self._AppliedForce()

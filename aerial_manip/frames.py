@@ -10,7 +10,17 @@ at every integrator stage.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+
+def _is_float_vector(v) -> bool:
+    """A 1-D vector of floats (not AutoDiffXd or Expression entries, not a batch)."""
+    if isinstance(v, np.ndarray):
+        return v.dtype == np.float64 and v.ndim == 1
+    return isinstance(v[0], float)
+
 
 # The fuselage state, as the plant's airframe state output:
 # [rpy_WH (3, rad), p_WH (3, m), w_WH_W (3, rad/s), v_WH_W (3, m/s)].
@@ -23,9 +33,13 @@ ARM_STATE_SIZE = 2 * NUM_ARM_JOINTS
 
 def rotation_WH(rpy):
     """R_WH = Rz(yaw) Ry(pitch) Rx(roll) (Drake's roll-pitch-yaw) for any scalar type."""
-    sr, cr = np.sin(rpy[0]), np.cos(rpy[0])
-    sp, cp = np.sin(rpy[1]), np.cos(rpy[1])
-    sy, cy = np.sin(rpy[2]), np.cos(rpy[2])
+    if _is_float_vector(rpy):  # math's scalar functions cost a tenth of NumPy's (1 kHz loops)
+        r, p, y = float(rpy[0]), float(rpy[1]), float(rpy[2])
+        sr, cr, sp, cp, sy, cy = math.sin(r), math.cos(r), math.sin(p), math.cos(p), math.sin(y), math.cos(y)
+    else:
+        sr, cr = np.sin(rpy[0]), np.cos(rpy[0])
+        sp, cp = np.sin(rpy[1]), np.cos(rpy[1])
+        sy, cy = np.sin(rpy[2]), np.cos(rpy[2])
     return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
                      [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
                      [-sp, cp * sr, cp * cr]])
@@ -40,8 +54,8 @@ def rotations_WH(rpy) -> np.ndarray:
 def rpy_from_rotation(R):
     """Roll-pitch-yaw (rad) of a rotation matrix (float; pitch in [-π/2, π/2])."""
     R = np.asarray(R, float)
-    return np.array([np.arctan2(R[2, 1], R[2, 2]), np.arcsin(np.clip(-R[2, 0], -1.0, 1.0)),
-                     np.arctan2(R[1, 0], R[0, 0])])
+    return np.array([math.atan2(R[2, 1], R[2, 2]), math.asin(min(1.0, max(-1.0, -R[2, 0]))),
+                     math.atan2(R[1, 0], R[0, 0])])
 
 
 def wrap_angle(angle):
@@ -108,12 +122,17 @@ def horizontal_offset_from_axis(r_W, p_WH):
 
 def so3_exp(phi) -> np.ndarray:
     """The rotation matrix exp([φ×]) of the rotation vector φ (rad), float."""
-    phi = np.asarray(phi, float)
-    angle = float(np.sqrt(phi @ phi))
-    K = skew(phi)
-    if angle < 1e-8:
-        return np.eye(3) + K + 0.5 * K @ K
-    return np.eye(3) + (np.sin(angle) / angle) * K + ((1.0 - np.cos(angle)) / angle ** 2) * K @ K
+    x, y, z = float(phi[0]), float(phi[1]), float(phi[2])
+    angle2 = x * x + y * y + z * z
+    if angle2 < 1e-16:
+        a, b = 1.0, 0.5
+    else:
+        angle = math.sqrt(angle2)
+        a, b = math.sin(angle) / angle, (1.0 - math.cos(angle)) / angle2
+    # I + a K + b K² with K = [φ×], K² = φφᵀ − |φ|² I, written out
+    return np.array([[1.0 - b * (y * y + z * z), b * x * y - a * z, b * x * z + a * y],
+                     [b * x * y + a * z, 1.0 - b * (x * x + z * z), b * y * z - a * x],
+                     [b * x * z - a * y, b * y * z + a * x, 1.0 - b * (x * x + y * y)]])
 
 
 def so3_log(R) -> np.ndarray:

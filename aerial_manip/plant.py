@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, DiscreteContactApproximation, MultibodyPlant
 from pydrake.multibody.tree import (
     Frame,
     ModelInstanceIndex,
@@ -130,13 +130,22 @@ def _add_payload(plant: MultibodyPlant, name: str, payload: RigidPayload, frame:
     plant.WeldFrames(frame, body.body_frame(), RigidTransform(np.asarray(payload.p_com_m)))
 
 
-def add_aerial_manipulator(builder: DiagramBuilder, scenario: Scenario) -> AerialManipulator:
-    """Adds the continuous plant (``time_step=0``) and its SceneGraph to ``builder``.
+def add_aerial_manipulator(builder: DiagramBuilder, scenario: Scenario, *,
+                           time_step: float = 0.0) -> AerialManipulator:
+    """Adds the plant and its SceneGraph to ``builder``: continuous (``time_step`` 0, every
+    analysis diagram) or discrete with period ``time_step`` (s; a simulation's plant).
 
-    The plant is finalised. The fuselage floats (RPY joint) unless
-    ``scenario.airframe.fixed_to_world``. Gravity is ``-gravity_m_s2`` along W z.
+    The discrete plant uses TAMSI: the model has no contact, so its step is the implicit
+    joint damping and the semi-implicit Euler step of the free dynamics; SAP, Drake's
+    default, costs 3× more per step here for nothing the model uses. The plant is
+    finalised. The fuselage floats (RPY joint) unless ``scenario.airframe.fixed_to_world``.
+    Gravity is ``-gravity_m_s2`` along W z.
     """
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    if not (time_step >= 0.0 and np.isfinite(time_step)):
+        raise ConfigError(f"time_step: must be 0 (continuous) or a positive period in s, got {time_step}")
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=float(time_step))
+    if time_step > 0.0:
+        plant.set_discrete_contact_approximation(DiscreteContactApproximation.kTamsi)
     plant.set_name("plant")
     scene_graph.set_name("scene_graph")
     return _populate(plant, scene_graph, scenario)

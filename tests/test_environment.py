@@ -16,18 +16,21 @@ from aerial_manip.plant import add_aerial_manipulator
 from conftest import scenario_for
 
 
-def _pull_the_pole(pull_N, duration_s=0.6):
+def _pull_the_pole(pull_N, duration_s=0.6, time_step=0.0):
+    """Pulls the jammed pole up with a constant force; the plant and the jam continuous
+    (error-controlled) or both discrete with period ``time_step``."""
     scenario = scenario_for("main_tail", airframe={"name": "main_tail", "fixed_to_world": True},
                             scene={"enabled": True})
     builder = DiagramBuilder()
-    am = add_aerial_manipulator(builder, scenario)
+    am = add_aerial_manipulator(builder, scenario, time_step=time_step)
     plant = am.plant
     hold = builder.AddSystem(JointHoldController(scenario, scenario.initial_arm_pose(), scenario.arm_hold))
     builder.Connect(plant.get_state_output_port(am.arm), hold.GetInputPort("arm_state"))
     fuselage = builder.AddSystem(ConstantVectorSource(np.zeros(12)))
     builder.Connect(fuselage.get_output_port(), hold.GetInputPort("fuselage_state"))
     builder.Connect(hold.GetOutputPort("arm_torque"), plant.get_actuation_input_port(am.arm))
-    jam = builder.AddSystem(PoleJam(scenario.scene, plant.num_velocities(), am.pole_slide.velocity_start()))
+    jam = builder.AddSystem(PoleJam(scenario.scene, plant.num_velocities(), am.pole_slide.velocity_start(),
+                                    time_step))
     builder.Connect(plant.get_state_output_port(am.scene), jam.GetInputPort("pole_state"))
     builder.Connect(jam.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port())
     pull = ExternallyAppliedSpatialForce()
@@ -42,18 +45,26 @@ def _pull_the_pole(pull_N, duration_s=0.6):
     simulator.AdvanceTo(duration_s)
     context = simulator.get_context()
     q = am.pole_slide.get_translation(plant.GetMyContextFromRoot(context))
-    return q, jam.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector(), scenario
+    jam_context = jam.GetMyContextFromRoot(context)
+    jam_state = jam_context.get_discrete_state_vector() if time_step > 0 else jam_context.get_continuous_state_vector()
+    return q, jam_state.CopyToVector(), scenario
 
 
-def test_pole_holds_below_the_breakaway_force():
-    q, (x_s, loosened), scenario = _pull_the_pole(40.0)
+# The continuous jam, and the discrete one with the mission's 1 ms plant.
+TIME_STEPS = pytest.mark.parametrize("time_step", [0.0, 0.001])
+
+
+@TIME_STEPS
+def test_pole_holds_below_the_breakaway_force(time_step):
+    q, (x_s, loosened), scenario = _pull_the_pole(40.0, time_step=time_step)
     weight = 1.06 * 9.81
     np.testing.assert_allclose(q, (40.0 - weight) / scenario.scene.jam_stiffness_N_m, rtol=0.02)
     assert x_s == 0.0 and loosened == 0.0
 
 
-def test_pole_breaks_loose_and_comes_out_above_it():
-    q, (_, loosened), scenario = _pull_the_pole(100.0)
+@TIME_STEPS
+def test_pole_breaks_loose_and_comes_out_above_it(time_step):
+    q, (_, loosened), scenario = _pull_the_pole(100.0, time_step=time_step)
     assert q > scenario.scene.insertion_depth_m
     assert loosened > 0.99
 
@@ -87,7 +98,11 @@ def test_grasp_coupling_pulls_tcp_and_pole_together():
         np.testing.assert_allclose(force, closing * config.grasp_stiffness_N_m * np.array([0.02, 0, 0]),
                                    atol=1e-9)
         forces = grasp.GetOutputPort("spatial_force").Eval(context)
-        np.testing.assert_allclose(forces[0].F_Bq_W.translational(), -forces[1].F_Bq_W.translational())
+        if closing == 0.0:
+            assert forces == []  # the open gripper applies nothing
+            continue
+        np.testing.assert_allclose(forces[0].F_Bq_W.translational(), force)
+        np.testing.assert_allclose(forces[1].F_Bq_W.translational(), -force)
 
 
 def test_bad_scene_values_are_rejected():

@@ -453,6 +453,21 @@ def test_joint_torque_lag():
         JointTorqueLag(0.0)
 
 
+def test_discrete_joint_torque_lag_is_the_exact_sampled_lag():
+    """With a discrete plant the lag is its zero-order-hold discretisation: after k steps
+    of a held command the torque is the continuous lag's step response at k T, exactly."""
+    tau_s, step = 0.005, 0.001
+    lag = JointTorqueLag(tau_s, time_step=step)
+    context = lag.CreateDefaultContext()
+    assert context.num_continuous_states() == 0 and context.get_discrete_state_vector().size() == 7
+    command = np.array([1.0, -2.0, 3.0, 0.0, 5.0, -6.0, 7.0])
+    lag.GetInputPort("torque_command").FixValue(context, command)
+    simulator = Simulator(lag, context)
+    simulator.AdvanceTo(0.0105)  # updates at 0, 1, ..., 10 ms: 11 steps
+    np.testing.assert_allclose(lag.GetOutputPort("torque").Eval(context),
+                               command * (1.0 - np.exp(-0.011 / tau_s)), rtol=1e-12)
+
+
 # ---------------------------------------------------------------------------- config
 
 def test_config_loads_from_yaml_with_real_types():

@@ -112,10 +112,39 @@ def test_losing_the_target_aborts_and_leaves_the_helicopter_hovering(tmp_path):
     ("mission: {cruise_speed: 2}", r"mission\.cruise_speed: unknown key"),
     ("sensors: {seed: lots}", r"sensors\.seed: expected an integer"),
     ("scenario: {scene: {enabled: false}}", r"scenario\.scene\.enabled: the mission needs the pole scene"),
+    ("plant_time_step_s: -0.001", r"plant_time_step_s: must be"),
+    ("plant_time_step_s: 0.0007", r"plant_time_step_s: the joint sensors' period"),
+    ("scenario: {rotor: {model: flapping}}", r"plant_time_step_s: the flapping rotor needs the continuous plant"),
 ])
 def test_bad_mission_files_fail_before_simulating(text, match):
     with pytest.raises(ConfigError, match=match):
         load_scenario(data=text, schema=MissionScenario)
+
+
+def test_discrete_and_continuous_plants_fly_the_same_mission():
+    """The simulation's discrete plant (1 ms, TAMSI, the rotor's lags sampled exactly)
+    against the continuous one (RK2 at 1 ms) over the first 1.5 s of the default mission
+    (the helicopter accelerates toward the target area, the arm holds its pose in the
+    null-space loop). They differ by what a discrete plant is: it samples its inputs at
+    the step, so each command held by a controller's zero-order hold acts one step (1 ms)
+    later than on the continuous plant (measured 2026-12-16: 1.5 cm, 0.3 mrad, 3 mrad of
+    joint angle; halving the step leaves it, so it is this latency, not the integration)."""
+    logs = {}
+    for step in (0.001, 0.0):
+        mission = MissionScenario(duration_s=1.5, plant_time_step_s=step)
+        md = make_mission_diagram(mission)
+        assert md.diagram.CreateDefaultContext().num_continuous_states() == (0 if step else 34)
+        logs[step] = simulate_mission(md).logs
+    discrete, continuous = logs[0.001], logs[0.0]
+    np.testing.assert_array_equal(discrete["time"], continuous["time"])
+    fuselage = discrete["fuselage_state"] - continuous["fuselage_state"]
+    assert np.linalg.norm(fuselage[:, 3:6], axis=1).max() < 0.03  # m
+    assert np.abs(fuselage[:, 0:3]).max() < 1e-3  # rad
+    assert np.abs(discrete["arm_state"][:, :7] - continuous["arm_state"][:, :7]).max() < 6e-3  # rad
+    # Both follow the same moving target: the difference is a small part of the motion
+    # (0.44 m flown in the 1.5 s).
+    travelled = np.linalg.norm(continuous["fuselage_state"][-1, 3:6] - continuous["fuselage_state"][0, 3:6])
+    assert travelled > 0.3 and np.linalg.norm(fuselage[-1, 3:6]) < 0.1 * travelled
 
 
 def test_mission_command_writes_results_and_replay(tmp_path):

@@ -50,7 +50,7 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..config import ConfigError, ImpedanceConfig, ProtectionWallConfig, Scenario  # noqa: F401 (re-export)
-from ..frames import (ARM_STATE_SIZE, FUSELAGE_STATE_SIZE, NUM_ARM_JOINTS, cross3, distance_to_plane,
+from ..frames import (ARM_STATE_SIZE, FUSELAGE_STATE_SIZE, NUM_ARM_JOINTS, distance_to_plane,
                       horizontal_offset_from_axis, rotation_WH, rpy_from_rotation, wrap_angle)
 from . import lwr_kernel
 from .nominal import NUMERIC_SCALARS, NominalModel, chain_model
@@ -151,16 +151,19 @@ def CartesianImpedanceController_(T):
             - yaw_target (mode yaw_axis only)
         """
 
-        def _construct(self, scenario: Scenario, config: ImpedanceConfig, converter=None):
+        def _construct(self, scenario: Scenario, config: ImpedanceConfig, time_step: float = 0.0, converter=None):
             LeafSystem_[T].__init__(self, converter)
             config.validate()
-            self._scenario, self._config = scenario, config
+            self._scenario, self._config, self._time_step = scenario, config, float(time_step)
             am = NominalModel(scenario).handles  # the controller's own model of the arm
             self._chain = chain_model(scenario)
             self._chain_arrays = self._chain.arrays()
             self._parameters = _law_parameters(config, am, scenario.gravity_m_s2)
             self._law = lwr_kernel.COMPILED["impedance_law"] if T is float else lwr_kernel.impedance_law
             self._points = lwr_kernel.COMPILED["chain_points"] if T is float else lwr_kernel.chain_points
+            self._target = lwr_kernel.COMPILED["target_in_world"] if T is float else lwr_kernel.target_in_world
+            if T is float:
+                lwr_kernel.warm_up(self._chain, self._parameters)
             self._yaw_mode = config.mode == "yaw_axis"
             self._target_in_base = config.target_frame == "base"
             self._R_Hm, self._p_Hm = self._chain.R_Hm, self._chain.p_Hm
@@ -186,13 +189,17 @@ def CartesianImpedanceController_(T):
             self.DeclareVectorOutputPort("ee_position_m", 3, self._calc_position_m,
                                          prerequisites_of_calc={self._arm_port.ticket()})
             if self._yaw_mode:
-                yaw_state = self.DeclareContinuousState(1)
+                if self._time_step > 0.0:  # ψ_d by explicit Euler (its rate is slow and bounded)
+                    yaw_state = self.DeclareDiscreteState(1)
+                    self.DeclarePeriodicDiscreteUpdateEvent(self._time_step, 0.0, self._yaw_update)
+                else:
+                    yaw_state = self.DeclareContinuousState(1)
                 self.DeclareStateOutputPort("yaw_target", yaw_state)
                 # The home heading ψ_home (rad) of the yaw joint's null-space spring.
                 self._yaw_home_index = self.DeclareNumericParameter(BasicVector_[T]([0.0]))
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._scenario, other._config, converter=converter)
+            Impl._construct(self, other._scenario, other._config, other._time_step, converter=converter)
 
         # ----------------------------------------------------------------------------
         def _inputs(self, context):
@@ -222,37 +229,45 @@ def CartesianImpedanceController_(T):
         def _target_W(self, target, s):
             """(p_WEd, R_WEd, v_WEd_W, w_WEd_W) of the ``ee_target`` input; a target in the
             base frame m is placed with the measured fuselage state ``s``."""
-            R_d = rotation_WH(target[3:6])  # any roll-pitch-yaw to R, written out
-            if not self._target_in_base:
-                return target[0:3], R_d, target[6:9], target[9:12]
-            R_WH, p_WH, w_W = rotation_WH(s[0:3]), s[3:6], s[6:9]
-            R_Wm = R_WH @ self._R_Hm
-            p = p_WH + R_WH @ self._p_Hm + R_Wm @ target[0:3]
-            return (p, R_Wm @ R_d, s[9:12] + cross3(w_W, p - p_WH) + R_Wm @ target[6:9],
-                    w_W + R_Wm @ target[9:12])
+            return self._target(self._R_Hm, self._p_Hm, np.asarray(target), np.asarray(s), self._target_in_base)
 
         def _calc_torque(self, context, output):
             output.SetFromVector(self.torque_terms(context)["total"])
 
-        def DoCalcTimeDerivatives(self, context, derivatives):
-            if not self._yaw_mode:
-                return
+        def _yaw_target(self, context):
+            if self._time_step > 0.0:
+                return context.get_discrete_state_vector()[0]
+            return context.get_continuous_state_vector()[0]
+
+        def _yaw_rate(self, context):
+            """ψ̇_d (rad/s): the yaw joint's torque through its damping, limited, and held
+            while ψ_d leads the measured ψ by more than the offset limit."""
             cfg = self._config
             terms = self.torque_terms(context)
             rate = terms["yaw_torque"] / cfg.yaw_joint_damping_N_m_s_rad
             limit = cfg.yaw_rate_limit_rad_s
             rate = min(max(rate, T(-limit)), T(limit))
-            lead = context.get_continuous_state_vector()[0] - terms["yaw"]
-            lead = wrap_angle(lead)
+            lead = wrap_angle(self._yaw_target(context) - terms["yaw"])
             if (lead > cfg.yaw_offset_limit_rad and rate > 0) or (
                     lead < -cfg.yaw_offset_limit_rad and rate < 0):
                 rate = 0.0 * rate
-            derivatives.get_mutable_vector().SetFromVector([rate])
+            return rate
+
+        def DoCalcTimeDerivatives(self, context, derivatives):
+            if self._yaw_mode and self._time_step == 0.0:
+                derivatives.get_mutable_vector().SetFromVector([self._yaw_rate(context)])
+
+        def _yaw_update(self, context, state):
+            state.get_mutable_vector().SetFromVector(
+                [self._yaw_target(context) + self._time_step * self._yaw_rate(context)])
 
         def set_yaw_target(self, context, yaw_rad) -> None:
             """Mode yaw_axis: sets the integrator ψ_d and the home heading ψ_home (rad) in
             this system's ``context``."""
-            context.SetContinuousState([yaw_rad])
+            if self._time_step > 0.0:
+                context.SetDiscreteState([yaw_rad])
+            else:
+                context.SetContinuousState([yaw_rad])
             context.get_mutable_numeric_parameter(self._yaw_home_index).SetAtIndex(0, yaw_rad)
 
         def torque_terms(self, context) -> dict:
@@ -270,8 +285,7 @@ def CartesianImpedanceController_(T):
             arm, s = self._inputs(context)
             p_d, R_d, v_d, w_d = self._target_W(self._target_port.Eval(context), s)
             home = context.get_numeric_parameter(self._yaw_home_index)[0] if self._yaw_mode else 0.0
-            result = self._law(*self._chain_arrays, self._parameters, s, arm, np.asarray(p_d), np.asarray(R_d),
-                               np.asarray(v_d), np.asarray(w_d), home)
+            result = self._law(*self._chain_arrays, self._parameters, s, arm, p_d, R_d, v_d, w_d, home)
             (total, unclipped, cartesian, wall, null_space, cog, gravity, J, J_pinv, cog_force, wrench, p_WE, p_mE,
              cog_distance, yaw_torque, J_8, J_8_pinv, null_space_8, cog_8) = result
             terms = dict(cartesian=cartesian, wall=wall, null_space=null_space, cog=cog, gravity=gravity,
@@ -298,7 +312,9 @@ def JointTorqueLag_(T):
 
     class Impl(LeafSystem_[T]):
         """The LWR's joint-torque loop as a first-order lag per joint:
-        ``τ̇ = (τ_command − τ) / time_constant``, N m (continuous state 7: τ).
+        ``τ̇ = (τ_command − τ) / time_constant``, N m (state 7: τ). Continuous
+        (``time_step`` 0) or discrete with period ``time_step`` (s): the lag's exact
+        zero-order-hold discretisation, the same response at the samples.
 
         Insert between a controller's ``arm_torque`` and the plant's actuation; with an
         ideal torque loop (``torque_lag_s = 0``) leave it out.
@@ -312,20 +328,33 @@ def JointTorqueLag_(T):
             - torque
         """
 
-        def _construct(self, time_constant_s: float, size: int = NUM_ARM_JOINTS, converter=None):
+        def _construct(self, time_constant_s: float, size: int = NUM_ARM_JOINTS, time_step: float = 0.0,
+                       converter=None):
             LeafSystem_[T].__init__(self, converter)
             if not (math.isfinite(time_constant_s) and time_constant_s > 0):
                 raise ConfigError(f"impedance.torque_lag_s: JointTorqueLag needs a time constant > 0, "
                                   f"got {time_constant_s}")
-            self._time_constant, self._size = float(time_constant_s), int(size)
+            self._time_constant, self._size, self._time_step = float(time_constant_s), int(size), float(time_step)
             self._command_port = self.DeclareVectorInputPort("torque_command", self._size)
-            state = self.DeclareContinuousState(self._size)
+            if self._time_step > 0.0:
+                state = self.DeclareDiscreteState(self._size)
+                self._decay = math.exp(-self._time_step / self._time_constant)
+                self.DeclarePeriodicDiscreteUpdateEvent(self._time_step, 0.0, self._discrete_update)
+            else:
+                state = self.DeclareContinuousState(self._size)
             self.DeclareStateOutputPort("torque", state)
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._time_constant, other._size, converter=converter)
+            Impl._construct(self, other._time_constant, other._size, other._time_step, converter=converter)
+
+        def _discrete_update(self, context, state):
+            tau = context.get_discrete_state_vector().CopyToVector()
+            command = self._command_port.Eval(context)
+            state.get_mutable_vector().SetFromVector(self._decay * tau + (1.0 - self._decay) * command)
 
         def DoCalcTimeDerivatives(self, context, derivatives):
+            if self._time_step > 0.0:
+                return
             tau = context.get_continuous_state_vector().CopyToVector()
             command = self._command_port.Eval(context)
             derivatives.get_mutable_vector().SetFromVector((command - tau) / self._time_constant)

@@ -23,10 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-try:  # numba compiles the float path; without it the same code runs as Python
-    from numba import njit
-except ImportError:  # pragma: no cover - numba is a dependency; this only keeps imports working
-    njit = None
+from numba import njit
 
 N_JOINTS = 7
 N_LINKS = 8  # lwr_link_0 .. lwr_link_7
@@ -499,17 +496,44 @@ def chain_points(R_Hm, p_Hm, R_PF, p_PF, axis, R_MC, p_MC, link_mass, link_com, 
     return p_WE, R_WE, _matTvec(R_links[0], p_WE - p_links[0], q[0] * 0.0), r_cog
 
 
+def target_in_world(R_Hm, p_Hm, target, fuselage_state, in_base):
+    """(p_WEd, R_WEd, v_WEd_W, w_WEd_W) of an ``ee_target`` [p, rpy, v, w] given in W, or
+    (``in_base``) in the arm's base frame m, placed with the fuselage state
+    [rpy_WH, p_WH, w_WH_W, v_WH_W]."""
+    zero = target[0] * 0.0
+    R_d = _rotation_rpy(target[3], target[4], target[5], zero)
+    if not in_base:
+        return target[0:3].copy(), R_d, target[6:9].copy(), target[9:12].copy()
+    s = fuselage_state
+    R_WH = _rotation_rpy(s[0], s[1], s[2], zero)
+    R_Wm = _matmul(R_WH, R_Hm, zero)
+    p = s[3:6] + _matvec(R_WH, p_Hm, zero) + _matvec(R_Wm, target[0:3], zero)
+    w_W = s[6:9]
+    v = s[9:12] + _cross(w_W, p - s[3:6], zero) + _matvec(R_Wm, target[6:9], zero)
+    return p, _matmul(R_Wm, R_d, zero), v, w_W + _matvec(R_Wm, target[9:12], zero)
+
+
+def warm_up(chain: "ChainModel", parameters) -> None:
+    """Compiles (or loads from numba's cache) the float kernels for the argument types of
+    the controller's calls, so that no simulation pays it in its first step."""
+    arrays = chain.arrays()
+    # A bent arm (the straight one is singular); the values do not matter, the types do.
+    arm = np.r_[0.1, 0.6, 0.1, -1.2, 0.1, 0.8, 0.1, np.zeros(N_JOINTS)]
+    s, target = np.zeros(12), np.zeros(12)
+    p_d, R_d, v_d, w_d = COMPILED["target_in_world"](chain.R_Hm, chain.p_Hm, target, s, True)
+    COMPILED["impedance_law"](*arrays, parameters, s, arm, p_d, R_d, v_d, w_d, 0.0)
+    COMPILED["chain_points"](*arrays, s, arm[0:N_JOINTS])
+
+
 _KERNEL_FUNCTIONS = ("_matmul", "_matvec", "_matTvec", "_cross", "_dot", "_axis_rotation", "_rotation_rpy",
                      "_solve_spd", "damped_pinv", "chain_kinematics", "point_jacobian", "gravity_compensation",
-                     "orientation_error", "impedance_law", "chain_points")
+                     "orientation_error", "impedance_law", "chain_points", "target_in_world")
 
 
 def _compile() -> dict | None:
     """The float path: copies of the functions above whose globals are a namespace of
     their compiled twins (so that numba resolves the calls between them), each compiled
-    with numba; the module's own functions stay Python for AutoDiff. None without numba."""
-    if njit is None:
-        return None
+    with numba; the module's own functions stay Python for AutoDiff."""
     namespace = dict(globals())
     # Float arrays need no scalar to copy the type from (one allocation, not two).
     namespace["_zeros"], namespace["_unit_z"] = njit(_zeros_float), njit(_unit_z_float)

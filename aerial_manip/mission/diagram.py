@@ -98,11 +98,12 @@ def _add_sensors(builder: DiagramBuilder, am: AerialManipulator, mission: Missio
     return _Sensors(imu=imu, gps=gps, ft=ft, joints=joints, vision=vision, navigation=navigation, arm_state=arm_state)
 
 
-def _add_environment(builder: DiagramBuilder, am: AerialManipulator, scenario):
+def _add_environment(builder: DiagramBuilder, am: AerialManipulator, scenario, time_step: float):
     """The jam on the pole's slide (to the plant's generalized-force input) and the
     grasp between tcp and pole (its spatial force returned for the applied forces)."""
     plant, add = am.plant, builder.AddNamedSystem
-    jam = add("environment.pole_jam", PoleJam(scenario.scene, plant.num_velocities(), am.pole_slide.velocity_start()))
+    jam = add("environment.pole_jam", PoleJam(scenario.scene, plant.num_velocities(), am.pole_slide.velocity_start(),
+                                              time_step))
     builder.Connect(plant.get_state_output_port(am.scene), jam.GetInputPort("pole_state"))
     builder.Connect(jam.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port())
     pole = plant.GetBodyByName("pole", am.scene)
@@ -178,20 +179,22 @@ def make_mission_diagram(mission: MissionScenario, *, meshcat=None) -> MissionDi
     mission = copy.deepcopy(mission).validate()
     scenario = mission_scenario(mission)
     builder = DiagramBuilder()
-    am = add_aerial_manipulator(builder, scenario)
+    time_step = mission.plant_time_step_s
+    am = add_aerial_manipulator(builder, scenario, time_step=time_step)
     if am.floating_joint is None:
         raise ConfigError("scenario.airframe.fixed_to_world: the mission needs a flying helicopter")
     plant = am.plant
     ft_ideal = add_ft_sensor(builder, am)
     sensors = _add_sensors(builder, am, mission, ft_ideal)
-    jam, grasp = _add_environment(builder, am, scenario)
+    jam, grasp = _add_environment(builder, am, scenario, time_step)
     rates = mission.controller_rates
     helicopter = add_helicopter(builder, am, scenario, ft_wrench=sensors.ft.GetOutputPort("wrench"),
                                 fuselage_state=sensors.fuselage_state(), arm_state=sensors.arm_state.get_output_port(),
                                 rates=rates, extra_forces=[grasp.GetOutputPort("spatial_force"),
-                                                           *turbulence_forces(builder, am, scenario)])
+                                                           *turbulence_forces(builder, am, scenario)],
+                                time_step=time_step)
     arm = add_arm_controller(builder, am, scenario, arm_state=sensors.arm_state.get_output_port(),
-                             fuselage_state=sensors.fuselage_state(), rate_hz=rates.arm_hz)
+                             fuselage_state=sensors.fuselage_state(), rate_hz=rates.arm_hz, time_step=time_step)
     builder.Connect(arm.torque, sensors.joints.GetInputPort("arm_torque"))
     plant_context = plant.CreateDefaultContext()
     X_HC = plant.CalcRelativeTransform(plant_context, am.fuselage.body_frame(),

@@ -21,6 +21,8 @@ from .supervisor import SupervisorState
 
 # After done or abort the run goes on this long (the helicopter settles), s.
 AFTER_END_S = 2.0
+# The envelope and the end are checked this often, s (a divergence is caught within it).
+MONITOR_PERIOD_S = 0.01
 
 
 @dataclass
@@ -54,17 +56,24 @@ def simulate_mission(md: MissionDiagram, *, progress=None, meshcat=None,
     plant.SetPositions(plant_context, am.airframe, np.r_[0.0, 0.0, 0.0, md.supervisor.start_position()])
     md.helicopter.hold_weight(context, md.mission.scenario.gravity_m_s2)
     simulator = Simulator(diagram, context)
-    # The 1 kHz sensors (LWR joints, F/T) restart the integrator every millisecond and their
-    # noise makes every restart a small discontinuity: a fixed 1 ms RK2 step, aligned with
-    # the fastest sensor, beats error control here.
-    ResetIntegratorFromFlags(simulator, "runge_kutta2", 1.0 / md.mission.sensors.joints.rate_hz)
+    if md.mission.plant_time_step_s == 0.0:
+        # The 1 kHz sensors (LWR joints, F/T) restart the integrator every millisecond and
+        # their noise makes every restart a small discontinuity: a fixed 1 ms RK2 step,
+        # aligned with the fastest sensor, beats error control here.
+        ResetIntegratorFromFlags(simulator, "runge_kutta2", 1.0 / md.mission.sensors.joints.rate_hz)
     supervisor_context = md.supervisor.GetMyContextFromRoot(context)
     report = {}
     duration = md.mission.duration_s
 
+    next_check = [0.0]
+
     def monitor(root_context):
-        state = md.supervisor.state(supervisor_context)
+        # Checked every MONITOR_PERIOD_S, not at every one of the ~1,200 steps a second.
         t = root_context.get_time()
+        if t < next_check[0]:
+            return EventStatus.DidNothing()
+        next_check[0] = t + MONITOR_PERIOD_S
+        state = md.supervisor.state(supervisor_context)
         what = envelope_violation(plant.GetPositionsAndVelocities(plant_context, am.airframe), envelope)
         if what is not None:
             report["divergence"] = f"t = {t:.2f} s, phase {state.phase}: {what}"

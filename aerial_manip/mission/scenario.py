@@ -90,6 +90,11 @@ class MissionScenario:
     tracker: TargetTrackerConfig = field(default_factory=TargetTrackerConfig)
     # Simulated time limit of the whole mission, s.
     duration_s: float = 120.0
+    # The plant's period, s: a discrete plant stepped with the LWR's 1 kHz joint loop (one
+    # evaluation of every system per step, no integrator restarts at the sensor samples),
+    # or 0: a continuous plant with a fixed RK2 step of the joint sensors' period (the
+    # flapping rotor needs it). The joint sensors' period must be a whole number of steps.
+    plant_time_step_s: float = 0.001
 
     def validate(self) -> "MissionScenario":
         self.scenario.validate()
@@ -106,7 +111,24 @@ class MissionScenario:
         self.estimator.validate("estimator")
         self.tracker.validate("tracker")
         check_positive("duration_s", self.duration_s)
+        self._validate_time_step()
         return self
+
+    def _validate_time_step(self) -> None:
+        step = self.plant_time_step_s
+        check_positive("plant_time_step_s", step, allow_zero=True)
+        if step == 0.0:
+            return
+        steps_per_sample = 1.0 / (self.sensors.joints.rate_hz * step)
+        if abs(steps_per_sample - round(steps_per_sample)) > 1e-9 or round(steps_per_sample) < 1:
+            fail("plant_time_step_s", f"the joint sensors' period 1/{self.sensors.joints.rate_hz:g} Hz must be a "
+                 f"whole number of plant steps, got a step of {step:g} s")
+        if self.scenario.rotor.model == "flapping":
+            fail("plant_time_step_s", "the flapping rotor needs the continuous plant: set it to 0")
+        slip = self.scenario.scene.slip_rate_1_s * step
+        if slip >= 1.0:
+            fail("plant_time_step_s", f"the pole's slip (scene.slip_rate_1_s · step = {slip:.3g}) must stay below 1 "
+                 "for the discrete jam to settle without overshoot; shorten the step")
 
 
 def _mission_sensors() -> SensorsConfig:

@@ -289,7 +289,8 @@ class NavigationFilter(LeafSystem):
     # -- outputs ------------------------------------------------------------------------
     def estimate(self, context):
         """(nominal state, P, the newest IMU sample) in this system's ``context``."""
-        return self._unpack(self._entries(context)[0])
+        # The newest entry only (a view of the state; the history is ~40 entries).
+        return self._unpack(context.get_discrete_state(self._history_index).get_value()[:self._entry_size].copy())
 
     def initialised(self, context) -> bool:
         return bool(context.get_discrete_state(self._status_index).GetAtIndex(0) > 0.5)
