@@ -17,13 +17,13 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
 from pydrake.systems.framework import DiagramBuilder, OutputPort
 from pydrake.systems.primitives import ZeroOrderHold
 
-from .config import ConfigError, ControllerRates, RotorConfig, Scenario
+from .config import ControllerRates, RotorConfig, Scenario
 from .control.arm import JointHoldController
 from .control.helicopter import AttitudeController, Compensator, HelicopterModel, PositionController, YawController
 from .control.impedance import CartesianImpedanceController, JointTorqueLag
 from .plant import AerialManipulator
 from .rotor import RotorDynamics, rotor_layout
-from .rotor_flapping import FlappingRotorDynamics
+from .rotor_flapping import rotor_dynamics
 
 
 @dataclass
@@ -97,7 +97,7 @@ def add_helicopter(builder: DiagramBuilder, am: AerialManipulator, scenario: Sce
       turbulence loads, which read its lift: ``turbulence.turbulence_forces``) and returns
       its spatial-force output; it is called once the rotor exists.
     - ``true_rotor``: the rotor the physics runs (a robustness study's perturbed one);
-      the controllers know ``scenario.rotor``.
+      the controllers know ``scenario.rotor`` (``HelicopterModel.from_plant``).
     - ``time_step``: the plant's period (s) when it is discrete; the rotor's lags are then
       discrete too (their exact sampled form), 0: continuous.
 
@@ -107,21 +107,13 @@ def add_helicopter(builder: DiagramBuilder, am: AerialManipulator, scenario: Sce
     """
     gains = scenario.helicopter_control
     plant = am.plant
-    layout = rotor_layout(am, scenario.rotor)
-    model = HelicopterModel.from_plant(am, layout.angular_momentum_H(scenario.rotor), scenario.gravity_m_s2)
+    model = HelicopterModel.from_plant(am, scenario)
     true_fuselage = plant.get_state_output_port(am.airframe)
     fuselage_state = fuselage_state if fuselage_state is not None else true_fuselage
     arm_state = arm_state if arm_state is not None else plant.get_state_output_port(am.arm)
     true_rotor = true_rotor if true_rotor is not None else scenario.rotor
     add = builder.AddNamedSystem
-    if true_rotor.model == "flapping":
-        if time_step > 0.0:
-            raise ConfigError("scenario.rotor.model: the flapping rotor runs with a continuous plant only "
-                              "(its blade modes need an error-controlled integrator); set the simulation's "
-                              "plant time step to 0")
-        rotor = add("helicopter.rotor", FlappingRotorDynamics(rotor_layout(am, true_rotor), true_rotor))
-    else:
-        rotor = add("helicopter.rotor", RotorDynamics(rotor_layout(am, true_rotor), true_rotor, time_step))
+    rotor = add("helicopter.rotor", rotor_dynamics(rotor_layout(am, true_rotor), true_rotor, time_step))
     position = add("helicopter.position_controller", PositionController(model, gains))
     attitude = add("helicopter.attitude_controller",
                    AttitudeController(model, gains, scenario, open_attitude_loop))

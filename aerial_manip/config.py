@@ -24,6 +24,9 @@ from pydrake.common.yaml import yaml_load_typed
 
 AIRFRAMES = ("main_tail", "flettner")
 DECOUPLINGS = ("none", "D", "D_tilde")
+# The rotor model that blocks D and D̃ invert: "same" as ``rotor.model`` (the designer
+# knows the rotor), or "lumped" whatever the rotor is (the mismatched case).
+DECOUPLING_ROTOR_MODELS = ("same", "lumped")
 IMPEDANCE_MODES = ("plane", "yaw_axis")
 COG_FORCE_POINTS = ("elbow", "cog")
 TARGET_FRAMES = ("world", "base")
@@ -375,9 +378,12 @@ class HelicopterControlConfig:
     k_yaw_1_s: float = 8.0
     k_yaw_rate_1_s: float = 40.0
     # Decoupling block: "none" (diagonal inertia only), "D" (inverse rotational dynamics
-    # of the helicopter alone, with the rotor's gyroscopic term), "D_tilde" (inverse
-    # dynamics of the whole system at the current arm configuration).
+    # of the helicopter alone, with the rotor's rate moment: the lumped rotor's gyroscopic
+    # term), "D_tilde" (inverse dynamics of the whole system at the current arm configuration).
     decoupling: str = "D"
+    # The rotor whose rate moment D and D̃ cancel (DECOUPLING_ROTOR_MODELS): "same" as
+    # rotor.model, or "lumped" (the gyroscope −ω × h even on a flapping rotor).
+    decoupling_rotor_model: str = "same"
     # Compensator C (paper sec. IV): subtract T_r = F_inter × p_m-cm + T_inter.
     compensator: bool = False
 
@@ -393,6 +399,10 @@ class HelicopterControlConfig:
             fail(f"{path}.compensator", "cannot be combined with decoupling D_tilde: D̃ is the whole "
                  "system's inverse dynamics and already counts the arm's torque that C would subtract again; "
                  "use decoupling D with the compensator, or D_tilde without it")
+        if self.decoupling_rotor_model not in DECOUPLING_ROTOR_MODELS:
+            fail(f"{path}.decoupling_rotor_model",
+                 f"unknown rotor model {self.decoupling_rotor_model!r}; allowed: "
+                 f"{', '.join(DECOUPLING_ROTOR_MODELS)}")
 
 
 @dataclass

@@ -118,9 +118,9 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from .config import RotorConfig
+from .config import ConfigError, RotorConfig
 from .frames import FUSELAGE_STATE_SIZE, cross3, rotation_WH
-from .rotor import RotorLayout, add_drag_and_damping
+from .rotor import RotorDynamics, RotorLayout, add_drag_and_damping
 
 # The quarter turn J a = z_S × a in the disc plane's (x_S, y_S) coordinates.
 _J = np.array([[0.0, -1.0], [1.0, 0.0]])
@@ -312,3 +312,16 @@ def FlappingRotorDynamics_(T):
 
 
 FlappingRotorDynamics = FlappingRotorDynamics_[None]
+
+
+def rotor_dynamics(layout: RotorLayout, rotor: RotorConfig, time_step: float = 0.0):
+    """The rotor system that ``rotor.model`` names: ``RotorDynamics`` ("lumped") or
+    ``FlappingRotorDynamics`` ("flapping"), for the rotors of ``layout``; ``time_step`` > 0
+    (s): the lumped rotor's lags discrete, for a discrete plant (the flapping rotor is
+    continuous only: its disc modes want an error-controlled integrator)."""
+    if rotor.model != "flapping":
+        return RotorDynamics(layout, rotor, time_step)
+    if time_step > 0.0:
+        raise ConfigError("scenario.rotor.model: the flapping rotor runs with a continuous plant only; "
+                          "set the simulation's plant time step to 0")
+    return FlappingRotorDynamics(layout, rotor)

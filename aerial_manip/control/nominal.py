@@ -12,6 +12,7 @@ from pydrake.multibody.tree import MultibodyForces_
 from ..config import Scenario
 from ..frames import distance_to_plane, horizontal_offset_from_axis, rotation_WH
 from ..plant import make_nominal_plant
+from .lwr_kernel import ChainModel
 
 # Scalar types of systems that own a NominalModel.
 NUMERIC_SCALARS = (float, AutoDiffXd)
