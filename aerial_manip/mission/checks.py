@@ -98,6 +98,7 @@ def tracking_metrics(md, logs, phases, kin: TrueKinematics) -> dict:
         ee_tracking_error_reach_rms_m=rms(error_true, reaching),
         ee_tracking_error_pull_rms_m=rms(error_true, pulling),
         ee_tracking_error_estimated_rms_m=rms(error_estimated, working),
+        ee_tracking_error_reach_estimated_rms_m=rms(error_estimated, reaching),
         ee_to_grasp_point_while_closing_rms_m=rms(to_grasp_point, closing),
         ee_to_grasp_point_at_close_m=float(to_grasp_point[closing][0]) if closing.any() else None)
 
@@ -110,7 +111,10 @@ def estimator_metrics(logs, phases) -> dict:
     R_true, R_est = rotations_WH(true[:, 0:3]), rotations_WH(est[:, 0:3])
     attitude = np.array([so3_log(Re.T @ Rt) for Re, Rt in zip(R_est, R_true)])
     rates = body_rates_series(est) - body_rates_series(true)
-    tracking = logs["target_valid"][:, 0] > 0.5
+    # While the pole stands in its fixing (the tracker's model of it); in the pull the
+    # gripper carries it.
+    tracking = (logs["target_valid"][:, 0] > 0.5) & phase_mask(t, phases, ("tracking_on", "approach",
+                                                                            "hover_close", "grasp"))
     p_HT_true = np.einsum("nji,nj->ni", R_true, logs["grasp_point_true"] - true[:, 3:6])
     tracker_error = np.linalg.norm(logs["p_HT_estimated"] - p_HT_true, axis=1)
     result = dict(
