@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 from .config import (AIRFRAMES, COUPLINGS, DECOUPLING_ROTOR_MODELS, DECOUPLINGS, ROTOR_MODELS, TURBULENCE_W20_KT,
@@ -324,6 +325,49 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     return 0
 
 
+def _campaign_from_args(args: argparse.Namespace):
+    """The campaign file (or the defaults) with the command-line overrides applied."""
+    from .analysis.campaign import CampaignConfig, load_campaign
+    config = load_campaign(filename=args.config) if args.config else CampaignConfig()
+    if args.runs is not None:
+        config.runs = args.runs
+    if args.seed is not None:
+        config.seed = args.seed
+    if args.duration is not None:
+        config.mission.duration_s = args.duration
+    if args.couplings:
+        config.variants = {name: {"scenario": {"coupling": name}} for name in args.couplings.split(",")}
+    return config.validate()
+
+
+def _cmd_campaign(args: argparse.Namespace) -> int:
+    import json
+
+    from .analysis.campaign import outcome, run_campaign
+    config = _campaign_from_args(args)
+    out = Path(args.out) if args.out else _default_out("campaign")
+    start = time.perf_counter()
+
+    def progress(done, total, row):
+        width = 30
+        filled = int(width * done / total)
+        elapsed = time.perf_counter() - start
+        eta = elapsed / done * (total - done)
+        print(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} runs  {elapsed:6.0f} s, "
+              f"~{eta:5.0f} s left  last: {row['variant']} #{row['run']} {outcome(row)[:40]:40s}", end="",
+              file=sys.stderr, flush=True)
+
+    with _executor_scope(args) as executor:
+        summary = run_campaign(config, out, executor=executor, progress=progress)
+    print(file=sys.stderr)
+    table = {name: dict(success_rate=v["success_rate"], wilson95=v["success_rate_wilson95"], outcomes=v["outcomes"])
+             for name, v in summary["variants"].items()}
+    print(json.dumps(table, indent=2))
+    print(f"{sum(v['runs'] for v in summary['variants'].values())} runs in {summary['wall_time_s']:.0f} s; "
+          f"results in {out}")
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench import format_bench, run_bench
     out = Path(args.out) if args.out else _default_out("bench")
@@ -377,6 +421,20 @@ def _add_mission_command(commands) -> None:
                          help="write replay.html, a Meshcat recording (default: on)")
     mission.add_argument("--out", help="output folder (default: results/mission-TIME)")
     mission.set_defaults(run=_cmd_mission)
+
+
+def _add_campaign_command(commands) -> None:
+    campaign = commands.add_parser(
+        "campaign", help="Monte-Carlo missions: seeds and sampled uncertainties, success rates (runs.csv)")
+    campaign.add_argument("--config", help="campaign YAML (runs, seed, mission, variants, uncertainty)")
+    campaign.add_argument("--runs", type=int, help="missions per variant (default: the file's, or 100)")
+    campaign.add_argument("--seed", type=int, help="the campaign's seed (default 0)")
+    campaign.add_argument("--duration", type=float, help="every mission's simulated time limit (s)")
+    campaign.add_argument("--couplings", help="variants: comma-separated coupling modes (replaces the file's)")
+    campaign.add_argument("--workers", type=int, default=1, help="local worker processes")
+    campaign.add_argument("--scheduler", help="Dask scheduler address (runs the missions there)")
+    campaign.add_argument("--out", help="output folder (default: results/campaign-TIME)")
+    campaign.set_defaults(run=_cmd_campaign)
 
 
 def _add_bench_command(commands) -> None:
@@ -439,6 +497,7 @@ def make_parser() -> argparse.ArgumentParser:
     diagrams.set_defaults(run=_cmd_diagrams)
     _add_hover_command(commands)
     _add_mission_command(commands)
+    _add_campaign_command(commands)
     _add_bench_command(commands)
     _add_analyze_commands(commands)
     return parser

@@ -747,19 +747,22 @@ class Scenario:
         """``rotor`` with its empty fields filled with the airframe's values (ROTOR_BLADES)."""
         return self.rotor.for_airframe(self.airframe.name)
 
-    def validate(self) -> "Scenario":
-        self.airframe.validate("airframe")
-        self.arm.validate("arm")
-        self.scene.validate("scene")
-        self.rotor.validate("rotor")
-        self.helicopter_control.validate("helicopter_control")
-        self.arm_hold.validate("arm_hold")
-        self.impedance.validate("impedance")
-        self.disturbance.validate("disturbance")
-        self.turbulence.validate("turbulence")
+    def validate(self, path: str = "") -> "Scenario":
+        """Raises ConfigError naming the bad field (under ``path``, e.g. "scenario" in a
+        mission file); returns self."""
+        at = f"{path}." if path else ""
+        self.airframe.validate(f"{at}airframe")
+        self.arm.validate(f"{at}arm")
+        self.scene.validate(f"{at}scene")
+        self.rotor.validate(f"{at}rotor")
+        self.helicopter_control.validate(f"{at}helicopter_control")
+        self.arm_hold.validate(f"{at}arm_hold")
+        self.impedance.validate(f"{at}impedance")
+        self.disturbance.validate(f"{at}disturbance")
+        self.turbulence.validate(f"{at}turbulence")
         if self.coupling not in COUPLINGS:
-            fail("coupling", f"unknown coupling mode {self.coupling!r}; allowed: {', '.join(COUPLINGS)}")
-        check_positive("gravity_m_s2", self.gravity_m_s2, allow_zero=True)
+            fail(f"{at}coupling", f"unknown coupling mode {self.coupling!r}; allowed: {', '.join(COUPLINGS)}")
+        check_positive(f"{at}gravity_m_s2", self.gravity_m_s2, allow_zero=True)
         return self
 
 

@@ -212,6 +212,34 @@ def _populate(plant: MultibodyPlant, scene_graph, scenario: Scenario) -> AerialM
         pole_slide=pole_slide)
 
 
+def scaled_spatial_inertia(default: SpatialInertia, mass_factor: float, com_factor: float,
+                           inertia_factor: float) -> SpatialInertia:
+    """``default`` with its mass, its CoM position (from the body origin) and its central
+    inertia each multiplied by a factor."""
+    mass = default.get_mass()
+    p_com = default.get_com()
+    I_origin = default.CalcRotationalInertia().CopyToFullMatrix3()
+    I_central = I_origin - mass * (p_com @ p_com * np.eye(3) - np.outer(p_com, p_com))
+    I_new = inertia_factor * I_central
+    return SpatialInertia.MakeFromCentralInertia(
+        mass * mass_factor, p_com * com_factor,
+        RotationalInertia(I_new[0, 0], I_new[1, 1], I_new[2, 2], I_new[0, 1], I_new[0, 2], I_new[1, 2]))
+
+
+def perturb_inertial_parameters(am: AerialManipulator, plant_context, rng: np.random.Generator,
+                                level: float) -> None:
+    """Model error: writes into ``plant_context`` every airframe, arm and gripper body's
+    mass, CoM and central inertia scaled by independent factors uniform in
+    [1 − level, 1 + level] (the truth; a controller's nominal model keeps the defaults)."""
+    plant = am.plant
+    for instance in [am.airframe] + am.arm_and_gripper_instances():
+        for index in plant.GetBodyIndices(instance):
+            body = plant.get_body(index)
+            factors = 1.0 + rng.uniform(-level, level, size=3)
+            body.SetSpatialInertiaInBodyFrame(plant_context, scaled_spatial_inertia(body.default_spatial_inertia(),
+                                                                                    *factors))
+
+
 def _check_initial_arm_pose(q0, joints) -> None:
     for i, (angle, joint) in enumerate(zip(q0, joints)):
         low, high = joint.position_lower_limits()[0], joint.position_upper_limits()[0]

@@ -305,3 +305,39 @@ def _plot_energy_map(result, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     return path
+
+
+def plot_campaign(rows: list[dict], summary: dict, path: Path) -> Path:
+    """A campaign at a glance: each variant's success rate with its Wilson 95 % interval,
+    and the distributions over the runs of the figures of ``summary`` (histograms per
+    variant)."""
+    variants = list(summary["variants"])
+    figures = list(next(iter(summary["variants"].values()))["figures"])
+    fig = Figure(figsize=(12, 6.5))
+    axes = fig.subplots(2, 3).ravel()
+    ax = axes[0]
+    rates = [summary["variants"][v]["success_rate"] or 0.0 for v in variants]
+    low = [rate - (summary["variants"][v]["success_rate_wilson95"][0] or 0.0) for v, rate in zip(variants, rates)]
+    high = [(summary["variants"][v]["success_rate_wilson95"][1] or 0.0) - rate for v, rate in zip(variants, rates)]
+    ax.bar(range(len(variants)), rates, yerr=[low, high], capsize=4, color=[f"C{i}" for i in range(len(variants))])
+    ax.set_xticks(range(len(variants)), variants, rotation=20)
+    ax.set_ylim(0.0, 1.05)
+    ax.set_ylabel("success rate (Wilson 95 %)")
+    ax.set_title(f"{summary['runs_per_variant']} runs per variant")
+    for ax, figure in zip(axes[1:], figures):
+        for i, variant in enumerate(variants):
+            values = [row[figure] for row in rows if row["variant"] == variant and row[figure] is not None]
+            if values:
+                ax.hist(values, bins=max(5, min(30, len(values) // 3)), alpha=0.5, color=f"C{i}", label=variant)
+        ax.set_xlabel(figure)
+        ax.set_ylabel("runs")
+        ax.grid(alpha=0.3)
+    axes[1].legend(fontsize=8)
+    axes[-1].axis("off")
+    outcome_lines = [f"{variant}: " + ", ".join(f"{name} ×{count}" for name, count in
+                                                 summary["variants"][variant]["outcomes"].items())
+                     for variant in variants]
+    axes[-1].text(0.0, 1.0, "\n".join(outcome_lines), va="top", fontsize=7, wrap=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return Path(path)

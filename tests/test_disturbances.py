@@ -35,7 +35,13 @@ def test_gust_ports_and_scalar_conversion():
     (2.5, 40.0), (3.0, 0.0), (4.0, 0.0),  # falling, over
 ])
 def test_gust_is_a_raised_cosine_along_world_y_at_the_fuselage_com(t, expected_N):
-    force = _gust_force(FuselageGust(7, CONFIG), t)
+    gust = FuselageGust(7, CONFIG)
+    if not 1.0 <= t <= 3.0:  # outside the pulse the gust applies nothing
+        context = gust.CreateDefaultContext()
+        context.SetTime(t)
+        assert gust.GetOutputPort("spatial_force").Eval(context) == [] and expected_N == 0.0
+        return
+    force = _gust_force(gust, t)
     assert int(force.body_index) == 7
     np.testing.assert_array_equal(force.p_BoBq_B, np.zeros(3))
     np.testing.assert_allclose(force.F_Bq_W.translational(), [0.0, expected_N, 0.0], rtol=0, atol=1e-12)

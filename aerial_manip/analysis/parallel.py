@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import multiprocessing
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
-from typing import Callable, Iterable, TypeVar
+from typing import Callable, Iterable, Iterator, TypeVar
 
-__all__ = ["EXECUTOR_KINDS", "SerialExecutor", "make_executor",
+__all__ = ["EXECUTOR_KINDS", "SerialExecutor", "iterate_ordered", "make_executor",
            "map_ordered"]
 
 Item = TypeVar("Item")
@@ -37,12 +37,22 @@ def map_ordered(fn: Callable[[Item], Result], items: Iterable[Item],
     item order; the first exception raised by a call is re-raised here (the
     remaining futures are cancelled where they have not started).
     """
+    return list(iterate_ordered(fn, items, executor))
+
+
+def iterate_ordered(fn: Callable[[Item], Result], items: Iterable[Item],
+                    executor: Executor | None = None) -> Iterator[Result]:
+    """``map_ordered`` as a generator: each result as soon as it and every one before it
+    are done (a progress display), in item order."""
     items = list(items)
     if executor is None:
-        return [fn(item) for item in items]
+        for item in items:
+            yield fn(item)
+        return
     futures = [executor.submit(fn, item) for item in items]
     try:
-        return [future.result() for future in futures]
+        for future in futures:
+            yield future.result()
     finally:
         for future in futures:
             future.cancel()

@@ -20,6 +20,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Mu
 
 from ..closed_loop import ArmSystems, HelicopterSystems, add_arm_controller, add_helicopter
 from ..config import ConfigError, Scenario, coupled
+from ..disturbances import FuselageGust
 from ..environment import GraspCoupling, PoleGraspPoint, PoleJam
 from ..plant import AerialManipulator, add_aerial_manipulator
 from ..sensors.estimation import NavigationFilter, TargetTracker
@@ -188,11 +189,13 @@ def make_mission_diagram(mission: MissionScenario, *, meshcat=None) -> MissionDi
     sensors = _add_sensors(builder, am, mission, ft_ideal)
     jam, grasp = _add_environment(builder, am, scenario, time_step)
     rates = mission.controller_rates
+    forces = [grasp.GetOutputPort("spatial_force"), *turbulence_forces(builder, am, scenario)]
+    if scenario.disturbance.enabled:  # the lateral gust (its start in mission time); no target sway here
+        gust = builder.AddNamedSystem("disturbance.gust", FuselageGust(int(am.fuselage.index()), scenario.disturbance))
+        forces.append(gust.get_output_port())
     helicopter = add_helicopter(builder, am, scenario, ft_wrench=sensors.ft.GetOutputPort("wrench"),
                                 fuselage_state=sensors.fuselage_state(), arm_state=sensors.arm_state.get_output_port(),
-                                rates=rates, extra_forces=[grasp.GetOutputPort("spatial_force"),
-                                                           *turbulence_forces(builder, am, scenario)],
-                                time_step=time_step)
+                                rates=rates, extra_forces=forces, time_step=time_step)
     arm = add_arm_controller(builder, am, scenario, arm_state=sensors.arm_state.get_output_port(),
                              fuselage_state=sensors.fuselage_state(), rate_hz=rates.arm_hz, time_step=time_step)
     builder.Connect(arm.torque, sensors.joints.GetInputPort("arm_torque"))

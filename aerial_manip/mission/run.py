@@ -43,18 +43,21 @@ def _ended(state: SupervisorState, t: float) -> bool:
 
 
 def simulate_mission(md: MissionDiagram, *, progress=None, meshcat=None,
-                     envelope: Envelope = Envelope()) -> MissionRun:
+                     envelope: Envelope = Envelope(), prepare=None) -> MissionRun:
     """Runs the mission from the start waypoint until done/abort (+2 s) or ``duration_s``.
 
     A run that leaves ``envelope`` stops with a message saying when, in which phase and
     what, and keeps its logs. ``progress(t, duration, phase)`` is called after every
-    chunk of simulated time and once at the end.
+    chunk of simulated time and once at the end. ``prepare(md, context)``, if given, may
+    change the initial context (a campaign's model error) before the simulation starts.
     """
     diagram, plant, am = md.diagram, md.am.plant, md.am
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyContextFromRoot(context)
     plant.SetPositions(plant_context, am.airframe, np.r_[0.0, 0.0, 0.0, md.supervisor.start_position()])
     md.helicopter.hold_weight(context, md.mission.scenario.gravity_m_s2)
+    if prepare is not None:
+        prepare(md, context)
     simulator = Simulator(diagram, context)
     if md.mission.plant_time_step_s == 0.0:
         # The 1 kHz sensors (LWR joints, F/T) restart the integrator every millisecond and

@@ -97,7 +97,7 @@ class MissionScenario:
     plant_time_step_s: float = 0.001
 
     def validate(self) -> "MissionScenario":
-        self.scenario.validate()
+        self.scenario.validate("scenario")
         if not self.scenario.scene.enabled:
             fail("scenario.scene.enabled", "the mission needs the pole scene (true)")
         if self.scenario.coupling == "none":

@@ -1,0 +1,93 @@
+"""Monte-Carlo mission campaigns: sampling, identical results on a pool and serially, a
+failing run kept as a row, the Wilson interval, bad campaign files."""
+
+import csv
+import json
+
+import pytest
+
+from aerial_manip.analysis.campaign import (CampaignConfig, load_campaign, outcome, run_case, sample_cases,
+                                            summarize)
+from aerial_manip.analysis.stats import distribution, wilson_interval
+from aerial_manip.cli import main
+from aerial_manip.config import ConfigError
+
+
+def _rows(path):
+    with open(path) as handle:
+        return [{k: v for k, v in row.items() if k != "wall_time_s"} for row in csv.DictReader(handle)]
+
+
+def test_campaign_on_two_workers_equals_the_serial_campaign(tmp_path):
+    """CI-sized (8 runs of 0.5 s): the same seeds give the same rows and summary whether the
+    missions run in this process or on a pool of two spawned workers."""
+    common = ["campaign", "--runs", "8", "--duration", "0.5", "--seed", "3"]
+    assert main([*common, "--workers", "2", "--out", str(tmp_path / "pool")]) == 0
+    assert main([*common, "--out", str(tmp_path / "serial")]) == 0
+    pool, serial = _rows(tmp_path / "pool" / "runs.csv"), _rows(tmp_path / "serial" / "runs.csv")
+    assert len(pool) == 8 and pool == serial
+    assert [row["run"] for row in pool] == [str(i) for i in range(8)]
+    summaries = [json.loads((tmp_path / name / "summary.json").read_text()) for name in ("pool", "serial")]
+    for summary in summaries:
+        summary.pop("wall_time_s")
+    assert summaries[0] == summaries[1]
+    variant = summaries[0]["variants"]["default"]
+    # 0.5 s is the flight to the target area: every run ends at the time limit, none fails.
+    assert variant["runs"] == 8 and variant["outcomes"] == {"time limit": 8} and variant["successes"] == 0
+    assert variant["success_rate_wilson95"] == pytest.approx([0.0, wilson_interval(0, 8)[1]])
+    assert (tmp_path / "pool" / "campaign.png").stat().st_size > 10_000
+
+
+def test_cases_share_the_sampled_values_across_variants():
+    config = CampaignConfig(runs=5, seed=11, variants={"full": {}, "kinematic": {"scenario": {"coupling": "kinematic"}}})
+    cases = sample_cases(config.validate())
+    assert [(c.index, c.variant) for c in cases] == [(i, v) for i in range(5) for v in ("full", "kinematic")]
+    base_breakaway = config.mission.scenario.scene.breakaway_force_N
+    for full, kinematic in zip(cases[0::2], cases[1::2]):
+        assert full.sampled == kinematic.sampled
+        assert full.mission.scenario.coupling == "full" and kinematic.mission.scenario.coupling == "kinematic"
+        assert full.mission.sensors.seed == full.sampled["sensor_seed"]
+        assert full.mission.scenario.scene.breakaway_force_N == pytest.approx(
+            base_breakaway * full.sampled["breakaway_factor"])
+        assert 0.8 <= full.sampled["breakaway_factor"] <= 1.2
+        assert full.mission.scenario.disturbance.enabled == (full.sampled["gust_peak_N"] > 0)
+    # Different runs draw different values; the same seed draws the same ones again.
+    assert len({c.sampled["gust_start_s"] for c in cases}) == 5
+    assert [c.sampled for c in sample_cases(config)] == [c.sampled for c in cases]
+
+
+def test_a_failing_run_is_a_row_with_its_reason():
+    config = CampaignConfig(runs=1).validate()
+    (case,) = sample_cases(config)
+    case.mission.scenario.airframe.fixed_to_world = True  # the diagram refuses a welded helicopter
+    row = run_case(case)
+    assert row["completed"] is False and row["error"].startswith("ConfigError")
+    assert outcome(row).startswith("error: ConfigError") and "fixed_to_world" in row["error"]
+    summary = summarize([row], config, wall_time_s=1.0)["variants"]["default"]
+    assert summary["runs"] == 1 and summary["successes"] == 0 and list(summary["outcomes"]) == [outcome(row)]
+    assert summary["figures"]["max_interaction_force_N"]["count"] == 0
+
+
+def test_wilson_interval_and_distribution():
+    # n = 10: p = 0.5 → 0.5 ± 1.96·√(0.025 + 0.0096)/1.384 = [0.2366, 0.7634]; 0 of 10 → [0, 0.2775].
+    assert wilson_interval(5, 10) == pytest.approx((0.23659, 0.76341), abs=1e-5)
+    assert wilson_interval(0, 10) == pytest.approx((0.0, 0.27753), abs=1e-5)
+    assert wilson_interval(10, 10) == pytest.approx((0.72247, 1.0), abs=1e-5)
+    assert wilson_interval(0, 0) == (None, None)
+    d = distribution([3.0, 1.0, 2.0, None])
+    assert d["count"] == 3 and d["median"] == 2.0 and d["min"] == 1.0 and d["max"] == 3.0
+    assert distribution([])["count"] == 0
+
+
+@pytest.mark.parametrize("text, match", [
+    ("runs: 0", r"runs: must be an integer >= 1"),
+    ("repeats: 3", r"repeats: unknown key"),
+    ("variants: {bad: {scenario: {coupling: sideways}}}", r"variants\.bad: .*scenario\.coupling"),
+    ("uncertainty: {gust_peak_N: [50, 10]}", r"uncertainty\.gust_peak_N: min 50"),
+    ("uncertainty: {model_error: 1.5}", r"uncertainty\.model_error: must be below 1"),
+    ("mission: {duration_s: -1}", r"mission\.duration_s"),
+    ("[1, 2]", r"expected a mapping"),
+])
+def test_bad_campaign_files_name_the_field(text, match):
+    with pytest.raises(ConfigError, match=match):
+        load_campaign(data=text)
