@@ -91,9 +91,6 @@ def EndEffectorTargetMotion_(T):
         def _calc(self, context, output):
             c = self._config
             t = context.get_time()
-            if T is float and not c.gust_start_s <= t <= c.gust_start_s + c.gust_duration_s:
-                output.set_value([])  # no gust: nothing to apply
-                return
             target = self._input.Eval(context).copy()
             if t >= c.target_start_s:
                 phase = 2.0 * np.pi * (t - c.target_start_s) / c.target_period_s

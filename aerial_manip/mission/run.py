@@ -130,9 +130,13 @@ def mission_summary(md: MissionDiagram, run: MissionRun, kin: TrueKinematics | N
     grasp_force = np.linalg.norm(logs["grasp_force"], axis=1)
     deviation = np.linalg.norm(logs["fuselage_state"][:, 3:6] - logs["position_target"], axis=1)
     impedance = md.scenario.impedance
-    n_H = np.asarray(impedance.plane_normal_H, float) / np.linalg.norm(impedance.plane_normal_H)
-    p_HCoG = kin.p_Hm + kin.p_mCoG @ kin.R_Hm.T
-    cog_to_plane = (p_HCoG - np.asarray(impedance.plane_point_H_m, float)) @ n_H
+    if impedance.mode == "yaw_axis":  # the CoG's horizontal distance from the yaw axis through Ho
+        p_WCoG = kin.place_in_W(logs["fuselage_state"], kin.p_mCoG)
+        cog_to_plane = np.linalg.norm((p_WCoG - logs["fuselage_state"][:, 3:6])[:, 0:2], axis=1)
+    else:  # the CoG's distance from the plane (in H)
+        n_H = np.asarray(impedance.plane_normal_H, float) / np.linalg.norm(impedance.plane_normal_H)
+        p_HCoG = kin.p_Hm + kin.p_mCoG @ kin.R_Hm.T
+        cog_to_plane = (p_HCoG - np.asarray(impedance.plane_point_H_m, float)) @ n_H
     wall = wall_metrics(md, logs, phases, kin)
     return dict(
         completed=bool(run.completed), phases=[dict(name=n, t_start=s, t_end=e) for n, s, e in phases],
