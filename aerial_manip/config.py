@@ -29,9 +29,10 @@ DECOUPLINGS = ("none", "D", "D_tilde")
 DECOUPLING_ROTOR_MODELS = ("same", "lumped")
 IMPEDANCE_MODES = ("plane", "yaw_axis")
 COG_FORCE_POINTS = ("elbow", "cog")
+TARGET_FRAMES = ("world", "base")
 # How helicopter and arm controllers are coupled (DESIGN.md): "none" holds the arm in
 # joint space; the others run the Cartesian impedance controller of sec. III.
-COUPLINGS = ("none", "independent", "kinematic", "kinematic_yaw", "dynamic", "full")
+COUPLINGS = ("none", "independent", "kinematic", "kinematic_yaw", "dynamic", "full", "full_yaw")
 
 
 class ConfigError(ValueError):
@@ -392,6 +393,12 @@ class HelicopterControlConfig:
         if self.decoupling not in DECOUPLINGS:
             fail(f"{path}.decoupling",
                   f"unknown decoupling {self.decoupling!r}; allowed: {', '.join(DECOUPLINGS)}")
+        if self.decoupling == "D_tilde" and self.compensator:
+            # D̃ already holds the arm's reaction (the whole system's inverse dynamics); C
+            # would subtract the arm's torque a second time.
+            fail(f"{path}.compensator", "cannot be combined with decoupling D_tilde: D̃ is the whole "
+                 "system's inverse dynamics and already counts the arm's torque that C would subtract again; "
+                 "use decoupling D with the compensator, or D_tilde without it")
         if self.decoupling_rotor_model not in DECOUPLING_ROTOR_MODELS:
             fail(f"{path}.decoupling_rotor_model",
                  f"unknown rotor model {self.decoupling_rotor_model!r}; allowed: "
@@ -532,12 +539,19 @@ class ImpedanceConfig:
     # Mode "yaw_axis": anti-windup, yaw_target stops moving away from the measured yaw
     # beyond this lead, rad.
     yaw_offset_limit_rad: float = 0.2
+    # Frame of the ``ee_target`` input: "world" (W: a world-fixed target, the arm
+    # compensates the helicopter's motion through the measured fuselage state) or "base"
+    # (m: the target relative to the arm base, as visual tracking gives it, paper sec.
+    # III; the measured fuselage position then cancels out of the tracking error).
+    target_frame: str = "world"
     # The protection wall.
     wall: ProtectionWallConfig = field(default_factory=ProtectionWallConfig)
 
     def validate(self, path: str = "impedance") -> "ImpedanceConfig":
         if self.mode not in IMPEDANCE_MODES:
             fail(f"{path}.mode", f"unknown mode {self.mode!r}; allowed: {', '.join(IMPEDANCE_MODES)}")
+        if self.target_frame not in TARGET_FRAMES:
+            fail(f"{path}.target_frame", f"unknown frame {self.target_frame!r}; allowed: {', '.join(TARGET_FRAMES)}")
         if self.cog_force_point not in COG_FORCE_POINTS:
             fail(f"{path}.cog_force_point", f"unknown point {self.cog_force_point!r}; "
                   f"allowed: {', '.join(COG_FORCE_POINTS)}")
@@ -715,7 +729,8 @@ class Scenario:
     # Coupling mode, one of COUPLINGS. Except "none", it also decides the null-space CoG
     # control (impedance.mode, CoG on/off) and the compensator (helicopter_control.compensator):
     # independent: no CoG control, no C; kinematic: CoG plane; kinematic_yaw: CoG to the
-    # yaw axis (8 DoF); dynamic: C only; full: CoG plane + C.
+    # yaw axis (8 DoF); dynamic: C only; full: CoG plane + C; full_yaw: CoG to the yaw
+    # axis (8 DoF) + C.
     coupling: str = "none"
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     turbulence: TurbulenceConfig = field(default_factory=TurbulenceConfig)
@@ -732,19 +747,22 @@ class Scenario:
         """``rotor`` with its empty fields filled with the airframe's values (ROTOR_BLADES)."""
         return self.rotor.for_airframe(self.airframe.name)
 
-    def validate(self) -> "Scenario":
-        self.airframe.validate("airframe")
-        self.arm.validate("arm")
-        self.scene.validate("scene")
-        self.rotor.validate("rotor")
-        self.helicopter_control.validate("helicopter_control")
-        self.arm_hold.validate("arm_hold")
-        self.impedance.validate("impedance")
-        self.disturbance.validate("disturbance")
-        self.turbulence.validate("turbulence")
+    def validate(self, path: str = "") -> "Scenario":
+        """Raises ConfigError naming the bad field (under ``path``, e.g. "scenario" in a
+        mission file); returns self."""
+        at = f"{path}." if path else ""
+        self.airframe.validate(f"{at}airframe")
+        self.arm.validate(f"{at}arm")
+        self.scene.validate(f"{at}scene")
+        self.rotor.validate(f"{at}rotor")
+        self.helicopter_control.validate(f"{at}helicopter_control")
+        self.arm_hold.validate(f"{at}arm_hold")
+        self.impedance.validate(f"{at}impedance")
+        self.disturbance.validate(f"{at}disturbance")
+        self.turbulence.validate(f"{at}turbulence")
         if self.coupling not in COUPLINGS:
-            fail("coupling", f"unknown coupling mode {self.coupling!r}; allowed: {', '.join(COUPLINGS)}")
-        check_positive("gravity_m_s2", self.gravity_m_s2, allow_zero=True)
+            fail(f"{at}coupling", f"unknown coupling mode {self.coupling!r}; allowed: {', '.join(COUPLINGS)}")
+        check_positive(f"{at}gravity_m_s2", self.gravity_m_s2, allow_zero=True)
         return self
 
 
@@ -754,8 +772,8 @@ def coupled(scenario: Scenario) -> Scenario:
     mode = result.coupling
     if mode == "none":
         return result.validate()
-    result.helicopter_control.compensator = mode in ("dynamic", "full")
-    result.impedance.mode = "yaw_axis" if mode == "kinematic_yaw" else "plane"
+    result.helicopter_control.compensator = mode in ("dynamic", "full", "full_yaw")
+    result.impedance.mode = "yaw_axis" if mode in ("kinematic_yaw", "full_yaw") else "plane"
     if mode in ("independent", "dynamic"):
         result.impedance.cog_stiffness_N_m = 0.0
         result.impedance.cog_damping_N_s_m = 0.0

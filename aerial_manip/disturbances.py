@@ -49,6 +49,9 @@ def FuselageGust_(T):
         def _calc(self, context, output):
             c = self._config
             t = context.get_time()
+            if T is float and not c.gust_start_s <= t <= c.gust_start_s + c.gust_duration_s:
+                output.set_value([])  # no gust: nothing to apply
+                return
             force = ExternallyAppliedSpatialForce_[T]()
             force.body_index = BodyIndex(self._body)
             force.p_BoBq_B = np.zeros(3)

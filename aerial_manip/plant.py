@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, DiscreteContactApproximation, MultibodyPlant
 from pydrake.multibody.tree import (
     Frame,
     ModelInstanceIndex,
@@ -130,13 +130,22 @@ def _add_payload(plant: MultibodyPlant, name: str, payload: RigidPayload, frame:
     plant.WeldFrames(frame, body.body_frame(), RigidTransform(np.asarray(payload.p_com_m)))
 
 
-def add_aerial_manipulator(builder: DiagramBuilder, scenario: Scenario) -> AerialManipulator:
-    """Adds the continuous plant (``time_step=0``) and its SceneGraph to ``builder``.
+def add_aerial_manipulator(builder: DiagramBuilder, scenario: Scenario, *,
+                           time_step: float = 0.0) -> AerialManipulator:
+    """Adds the plant and its SceneGraph to ``builder``: continuous (``time_step`` 0, every
+    analysis diagram) or discrete with period ``time_step`` (s; a simulation's plant).
 
-    The plant is finalised. The fuselage floats (RPY joint) unless
-    ``scenario.airframe.fixed_to_world``. Gravity is ``-gravity_m_s2`` along W z.
+    The discrete plant uses TAMSI: the model has no contact, so its step is the implicit
+    joint damping and the semi-implicit Euler step of the free dynamics; SAP, Drake's
+    default, costs 3× more per step here for nothing the model uses. The plant is
+    finalised. The fuselage floats (RPY joint) unless ``scenario.airframe.fixed_to_world``.
+    Gravity is ``-gravity_m_s2`` along W z.
     """
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    if not (time_step >= 0.0 and np.isfinite(time_step)):
+        raise ConfigError(f"time_step: must be 0 (continuous) or a positive period in s, got {time_step}")
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=float(time_step))
+    if time_step > 0.0:
+        plant.set_discrete_contact_approximation(DiscreteContactApproximation.kTamsi)
     plant.set_name("plant")
     scene_graph.set_name("scene_graph")
     return _populate(plant, scene_graph, scenario)
@@ -201,6 +210,34 @@ def _populate(plant: MultibodyPlant, scene_graph, scenario: Scenario) -> AerialM
         frame_m=frame_m, frame_E=frame_E, arm_joints=arm_joints,
         arm_bodies=tuple(plant.GetBodyByName(name, arm) for name in ARM_LINK_NAMES),
         pole_slide=pole_slide)
+
+
+def scaled_spatial_inertia(default: SpatialInertia, mass_factor: float, com_factor: float,
+                           inertia_factor: float) -> SpatialInertia:
+    """``default`` with its mass, its CoM position (from the body origin) and its central
+    inertia each multiplied by a factor."""
+    mass = default.get_mass()
+    p_com = default.get_com()
+    I_origin = default.CalcRotationalInertia().CopyToFullMatrix3()
+    I_central = I_origin - mass * (p_com @ p_com * np.eye(3) - np.outer(p_com, p_com))
+    I_new = inertia_factor * I_central
+    return SpatialInertia.MakeFromCentralInertia(
+        mass * mass_factor, p_com * com_factor,
+        RotationalInertia(I_new[0, 0], I_new[1, 1], I_new[2, 2], I_new[0, 1], I_new[0, 2], I_new[1, 2]))
+
+
+def perturb_inertial_parameters(am: AerialManipulator, plant_context, rng: np.random.Generator,
+                                level: float) -> None:
+    """Model error: writes into ``plant_context`` every airframe, arm and gripper body's
+    mass, CoM and central inertia scaled by independent factors uniform in
+    [1 − level, 1 + level] (the truth; a controller's nominal model keeps the defaults)."""
+    plant = am.plant
+    for instance in [am.airframe] + am.arm_and_gripper_instances():
+        for index in plant.GetBodyIndices(instance):
+            body = plant.get_body(index)
+            factors = 1.0 + rng.uniform(-level, level, size=3)
+            body.SetSpatialInertiaInBodyFrame(plant_context, scaled_spatial_inertia(body.default_spatial_inertia(),
+                                                                                    *factors))
 
 
 def _check_initial_arm_pose(q0, joints) -> None:

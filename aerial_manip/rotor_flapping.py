@@ -118,7 +118,7 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from .config import RotorConfig
+from .config import ConfigError, RotorConfig
 from .frames import FUSELAGE_STATE_SIZE, cross3, rotation_WH
 from .rotor import RotorDynamics, RotorLayout, add_drag_and_damping
 
@@ -314,7 +314,14 @@ def FlappingRotorDynamics_(T):
 FlappingRotorDynamics = FlappingRotorDynamics_[None]
 
 
-def rotor_dynamics(layout: RotorLayout, rotor: RotorConfig):
+def rotor_dynamics(layout: RotorLayout, rotor: RotorConfig, time_step: float = 0.0):
     """The rotor system that ``rotor.model`` names: ``RotorDynamics`` ("lumped") or
-    ``FlappingRotorDynamics`` ("flapping"), for the rotors of ``layout``."""
-    return (FlappingRotorDynamics if rotor.model == "flapping" else RotorDynamics)(layout, rotor)
+    ``FlappingRotorDynamics`` ("flapping"), for the rotors of ``layout``; ``time_step`` > 0
+    (s): the lumped rotor's lags discrete, for a discrete plant (the flapping rotor is
+    continuous only: its disc modes want an error-controlled integrator)."""
+    if rotor.model != "flapping":
+        return RotorDynamics(layout, rotor, time_step)
+    if time_step > 0.0:
+        raise ConfigError("scenario.rotor.model: the flapping rotor runs with a continuous plant only; "
+                          "set the simulation's plant time step to 0")
+    return FlappingRotorDynamics(layout, rotor)

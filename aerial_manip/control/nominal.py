@@ -12,6 +12,7 @@ from pydrake.multibody.tree import MultibodyForces_
 from ..config import Scenario
 from ..frames import distance_to_plane, horizontal_offset_from_axis, rotation_WH
 from ..plant import make_nominal_plant
+from .lwr_kernel import ChainModel
 
 # Scalar types of systems that own a NominalModel.
 NUMERIC_SCALARS = (float, AutoDiffXd)
@@ -40,6 +41,22 @@ def _nominal_plant(scenario: Scenario, T):
     if T not in entry:
         entry[T] = am.plant.ToAutoDiffXd() if T is AutoDiffXd else am.plant.ToSymbolic()
     return am, entry[T]
+
+
+_CHAINS: OrderedDict = OrderedDict()
+
+
+def chain_model(scenario: Scenario):
+    """The arm's kinematic and mass data (``lwr_kernel.ChainModel``) of the nominal model
+    of ``scenario``, read once per scenario."""
+    from .lwr_kernel import ChainModel
+    key = repr(scenario)
+    if key not in _CHAINS:
+        _CHAINS[key] = ChainModel.from_plant(NominalModel(scenario).handles)
+        if len(_CHAINS) > _PLANTS_KEPT:
+            _CHAINS.popitem(last=False)
+    _CHAINS.move_to_end(key)
+    return _CHAINS[key]
 
 
 class NominalModel:
