@@ -33,10 +33,18 @@ TARGET_FRAMES = ("world", "base")
 # How helicopter and arm controllers are coupled (DESIGN.md): "none" holds the arm in
 # joint space; the others run the Cartesian impedance controller of sec. III.
 COUPLINGS = ("none", "independent", "kinematic", "kinematic_yaw", "dynamic", "full", "full_yaw")
+# The modes that make the helicopter's yaw the arm's 8th joint (paper sec. III, Fig. 3),
+# and the airframes where that joint is a joint: the Flettner's arm axis 1 is tilted
+# off the yaw axis. On the main–tail, axis 1 lies on the yaw axis (models/README.md,
+# "Mounting conventions"): yaw would only repeat joint 1 and could not move the CoG
+# relative to the axis, so the modes are refused there.
+YAW_AXIS_COUPLINGS = ("kinematic_yaw", "full_yaw")
+YAW_JOINT_AIRFRAMES = ("flettner",)
 
 
 class ConfigError(ValueError):
-    """A scenario value is unknown, of the wrong type, or unphysical."""
+    """A scenario value is unknown, of the wrong type, or unphysical (or a file or
+    option that should give one cannot be used); the message names what is wrong."""
 
 
 def fail(path: str, message: str) -> typing.NoReturn:
@@ -121,6 +129,14 @@ class AirframeConfig:
         self.payload.validate(f"{path}.payload")
 
 
+# The LWR 4+'s rated payload at the flange, tool included, kg (KUKA LBR 4+ specification;
+# Bischoff et al., ISR/ROBOTIK 2010: models/README.md [KUKA]).
+LWR_RATED_PAYLOAD_KG = 7.0
+# The gripper on the flange, kg (models/lwr/gripper.sdf, models/README.md §4; a test
+# checks the model against it): the held object may weigh the rest of the rating.
+GRIPPER_MASS_KG = 1.3
+
+
 @dataclass
 class ArmConfig:
     """The LWR arm under the fuselage."""
@@ -139,6 +155,11 @@ class ArmConfig:
         self.payload.validate(f"{path}.payload")
         if self.payload.mass_kg > 0 and not self.gripper:
             fail(f"{path}.payload", "a payload needs the gripper (arm.gripper: true)")
+        allowed = LWR_RATED_PAYLOAD_KG - GRIPPER_MASS_KG
+        if self.payload.mass_kg > allowed:
+            fail(f"{path}.payload.mass_kg", f"{self.payload.mass_kg:g} kg exceeds the LWR's rated payload: "
+                 f"{LWR_RATED_PAYLOAD_KG:g} kg at the flange, of which the gripper takes {GRIPPER_MASS_KG:g} kg, "
+                 f"so at most {allowed:g} kg")
 
 
 # The standard arm pose per airframe, q1..q7 in rad: both in the helicopter's symmetry
@@ -403,6 +424,9 @@ class HelicopterControlConfig:
             fail(f"{path}.decoupling_rotor_model",
                  f"unknown rotor model {self.decoupling_rotor_model!r}; allowed: "
                  f"{', '.join(DECOUPLING_ROTOR_MODELS)}")
+        if self.decoupling == "none" and self.decoupling_rotor_model != "same":
+            fail(f"{path}.decoupling_rotor_model", f"{self.decoupling_rotor_model!r} chooses the rotor that "
+                 "block D or D̃ inverts; decoupling \"none\" has no such block")
 
 
 @dataclass
@@ -417,9 +441,20 @@ class ControllerRates:
     attitude_hz: float = 100.0
     position_hz: float = 50.0
 
-    def validate(self, path: str = "controller_rates") -> None:
+    def validate(self, path: str = "controller_rates", *, min_hz: float = 0.0,
+                 max_hz: float = math.inf) -> None:
+        """Every rate finite, > 0 and within [min_hz, max_hz] (a mission: its supervisor's
+        rate and its simulation step's, MissionScenario.validate)."""
         for name in ("arm_hz", "yaw_hz", "attitude_hz", "position_hz"):
-            check_positive(f"{path}.{name}", getattr(self, name))
+            value = getattr(self, name)
+            check_positive(f"{path}.{name}", value)
+            # A relative 1e-9 keeps 1/0.001 s and 1000 Hz equal.
+            if value > max_hz * (1 + 1e-9):
+                fail(f"{path}.{name}", f"{value:g} Hz is faster than the simulation step ({max_hz:g} Hz): "
+                     "the plant would never see the extra samples")
+            if value < min_hz * (1 - 1e-9):
+                fail(f"{path}.{name}", f"{value:g} Hz is slower than the supervisor ({min_hz:g} Hz): "
+                     "the loop would skip the supervisor's commands")
 
 
 @dataclass
@@ -762,6 +797,10 @@ class Scenario:
         self.turbulence.validate(f"{at}turbulence")
         if self.coupling not in COUPLINGS:
             fail(f"{at}coupling", f"unknown coupling mode {self.coupling!r}; allowed: {', '.join(COUPLINGS)}")
+        if self.coupling in YAW_AXIS_COUPLINGS and self.airframe.name not in YAW_JOINT_AIRFRAMES:
+            fail(f"{at}coupling", f"{self.coupling} uses the helicopter's yaw as the arm's 8th joint, which needs "
+                 f"the arm's first axis off the yaw axis ({', '.join(YAW_JOINT_AIRFRAMES)}); on airframe.name "
+                 f"{self.airframe.name!r} joint 1 lies on the yaw axis: use kinematic or full there")
         check_positive(f"{at}gravity_m_s2", self.gravity_m_s2, allow_zero=True)
         return self
 
@@ -811,6 +850,47 @@ def _check_keys(raw, schema, path: str) -> None:
                 fail(where, f"expected a list of numbers, got {value!r}")
 
 
+# A configuration file larger than this is not one (a YAML overlay is a few kB), bytes.
+MAX_CONFIG_FILE_BYTES = 10_000_000
+
+
+def read_config_file(filename) -> str:
+    """The text of a configuration file. ConfigError naming the path when it is missing,
+    not a regular file, unreadable, binary (NUL bytes), not UTF-8 or implausibly large."""
+    path = Path(filename)
+    if not path.exists():
+        raise ConfigError(f"{path}: no such file")
+    if path.is_dir():
+        raise ConfigError(f"{path}: is a folder, not a file")
+    if not path.is_file():
+        raise ConfigError(f"{path}: not a regular file")
+    try:
+        with open(path, "rb") as handle:
+            data = handle.read(MAX_CONFIG_FILE_BYTES + 1)
+    except OSError as error:
+        raise ConfigError(f"{path}: cannot read it: {error.strerror or error}") from None
+    if len(data) > MAX_CONFIG_FILE_BYTES:
+        raise ConfigError(f"{path}: larger than {MAX_CONFIG_FILE_BYTES // 1_000_000} MB, not a configuration file")
+    if b"\0" in data:
+        raise ConfigError(f"{path}: not a text file (it holds NUL bytes)")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {error.start} is 0x{data[error.start]:02x})") from None
+
+
+def parse_yaml(text: str, source: str):
+    """``yaml.safe_load(text)``; a syntax error becomes a one-line ConfigError naming
+    ``source`` and where it is."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
+        raise ConfigError(f"{source}: malformed YAML{where}: {problem}") from None
+
+
 def load_scenario(*, filename: str | Path | None = None, data: str | None = None,
                   defaults=None, schema=None):
     """Loads a YAML overlay onto ``defaults`` (the built-in scenario) and validates it.
@@ -821,11 +901,8 @@ def load_scenario(*, filename: str | Path | None = None, data: str | None = None
     if (filename is None) == (data is None):
         raise TypeError("give exactly one of filename= or data=")
     source = str(filename) if filename is not None else "<data>"
-    text = Path(filename).read_text() if filename is not None else data
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        raise ConfigError(f"{source}: malformed YAML: {error}") from None
+    text = read_config_file(filename) if filename is not None else data
+    raw = parse_yaml(text, source)
     defaults = defaults if defaults is not None else schema()
     if raw is None:
         return copy.deepcopy(defaults).validate()

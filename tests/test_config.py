@@ -2,7 +2,7 @@
 
 import pytest
 
-from aerial_manip.config import ConfigError, Scenario, load_scenario
+from aerial_manip.config import GRIPPER_MASS_KG, LWR_RATED_PAYLOAD_KG, ConfigError, Scenario, load_scenario
 
 
 def test_empty_overlay_gives_defaults():
@@ -42,10 +42,35 @@ def test_loads_from_file(tmp_path):
      r"arm\.payload: a payload needs the gripper"),
     ("airframe: flettner", r"airframe: expected a mapping"),
     ("arm: {q0_rad: [0, 0, x, 0, 0, 0, 0]}", r"arm\.q0_rad: expected a list of numbers"),
+    # 7 kg at the flange less the 1.3 kg gripper: 5.7 kg may be held, 5.8 kg not.
+    ("arm: {payload: {mass_kg: 5.8}}", r"arm\.payload\.mass_kg: 5\.8 kg exceeds the LWR's rated payload.*at most 5\.7 kg"),
+    ("coupling: kinematic_yaw", r"coupling: kinematic_yaw uses the helicopter's yaw.*'main_tail' joint 1 lies on"),
+    ("airframe: {name: main_tail}\ncoupling: full_yaw", r"coupling: full_yaw uses the helicopter's yaw"),
+    ("helicopter_control: {decoupling: none, decoupling_rotor_model: lumped}",
+     r"helicopter_control\.decoupling_rotor_model: 'lumped' chooses the rotor"),
 ])
 def test_bad_values_are_rejected_naming_the_field(text, match):
     with pytest.raises(ConfigError, match=match):
         load_scenario(data=text)
+
+
+def test_the_payload_rating_and_the_yaw_axis_modes_accept_what_they_allow():
+    held = load_scenario(data="arm: {payload: {mass_kg: 5.7}}")
+    assert held.arm.payload.mass_kg == 5.7
+    assert load_scenario(data="airframe: {name: flettner}\ncoupling: kinematic_yaw").coupling == "kinematic_yaw"
+
+
+def test_the_gripper_mass_of_the_rating_is_the_models():
+    from pathlib import Path
+
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
+
+    plant = MultibodyPlant(0.0)
+    sdf = Path(__file__).resolve().parents[1] / "models" / "lwr" / "gripper.sdf"
+    Parser(plant).AddModels(str(sdf))
+    assert plant.GetBodyByName("gripper_body").default_mass() == GRIPPER_MASS_KG
+    assert LWR_RATED_PAYLOAD_KG == 7.0  # kg, the KUKA LBR 4+ rating (models/README.md [KUKA])
 
 
 def test_malformed_yaml_is_reported_with_the_source(tmp_path):

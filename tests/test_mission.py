@@ -115,6 +115,11 @@ def test_losing_the_target_aborts_and_leaves_the_helicopter_hovering(tmp_path):
     ("plant_time_step_s: -0.001", r"plant_time_step_s: must be"),
     ("plant_time_step_s: 0.0007", r"plant_time_step_s: the joint sensors' period"),
     ("scenario: {rotor: {model: flapping}}", r"plant_time_step_s: the flapping rotor needs the continuous plant"),
+    # Controller holds between the supervisor's period (0.02 s: 50 Hz) and the 1 ms step.
+    ("controller_rates: {arm_hz: 0.001}", r"controller_rates\.arm_hz: 0\.001 Hz is slower than the supervisor"),
+    ("controller_rates: {attitude_hz: 2000}", r"controller_rates\.attitude_hz: 2000 Hz is faster than the simulation"),
+    ("sensors: {imu: {rate_hz: 5000.0}}", r"sensors\.imu\.rate_hz: 5000 Hz is faster than the simulation step"),
+    ("scenario: {coupling: kinematic_yaw}", r"scenario\.coupling: kinematic_yaw uses the helicopter's yaw"),
 ])
 def test_bad_mission_files_fail_before_simulating(text, match):
     with pytest.raises(ConfigError, match=match):

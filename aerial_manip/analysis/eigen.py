@@ -9,7 +9,7 @@ import copy
 
 import numpy as np
 
-from ..config import COUPLINGS, Scenario
+from ..config import COUPLINGS, YAW_AXIS_COUPLINGS, YAW_JOINT_AIRFRAMES, Scenario
 from ..hover import make_hover_diagram, trim_and_linearize
 from .parallel import map_ordered
 
@@ -63,9 +63,11 @@ def eigen_case(args) -> dict:
 def eigen_study(scenario: Scenario | None = None, *, airframes=("main_tail", "flettner"),
                 couplings=COUPLINGS,
                 decouplings=("D",), executor=None) -> dict:
-    """Every airframe × coupling mode (× decoupling block), each trimmed and linearised."""
+    """Every airframe × coupling mode (× decoupling block), each trimmed and linearised;
+    the yaw-axis modes only on the airframes whose yaw is an arm joint (config.YAW_JOINT_AIRFRAMES)."""
     scenario = scenario if scenario is not None else Scenario()
-    jobs = [(scenario, a, c, d) for a in airframes for c in couplings for d in decouplings]
+    jobs = [(scenario, a, c, d) for a in airframes for c in couplings for d in decouplings
+            if c not in YAW_AXIS_COUPLINGS or a in YAW_JOINT_AIRFRAMES]
     return dict(cases=map_ordered(eigen_case, jobs, executor=executor))
 
 

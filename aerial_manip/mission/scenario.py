@@ -107,12 +107,29 @@ class MissionScenario:
                  "(vision): it must be \"base\"")
         self.sensors.validate("sensors")
         self.mission.validate("mission")
-        self.controller_rates.validate("controller_rates")
+        self._validate_rates()
         self.estimator.validate("estimator")
         self.tracker.validate("tracker")
         check_positive("duration_s", self.duration_s)
         self._validate_time_step()
         return self
+
+    def simulation_step_s(self) -> float:
+        """The step the plant advances by: plant_time_step_s, or with 0 the fixed RK2 step
+        of the joint sensors' period (mission.run), s."""
+        return self.plant_time_step_s if self.plant_time_step_s > 0.0 else 1.0 / self.sensors.joints.rate_hz
+
+    def _validate_rates(self) -> None:
+        # The controllers' holds run between the supervisor's period (slower, they would
+        # skip its commands) and the simulation step (faster, the plant never sees it);
+        # a sensor sampling faster than the step would repeat the same state.
+        check_positive("plant_time_step_s", self.plant_time_step_s, allow_zero=True)
+        max_hz = 1.0 / self.simulation_step_s()
+        self.controller_rates.validate("controller_rates", min_hz=1.0 / self.mission.period_s, max_hz=max_hz)
+        for name in ("imu", "gps", "ft", "joints", "vision"):
+            rate = getattr(self.sensors, name).rate_hz
+            if rate > max_hz * (1 + 1e-9):
+                fail(f"sensors.{name}.rate_hz", f"{rate:g} Hz is faster than the simulation step ({max_hz:g} Hz)")
 
     def _validate_time_step(self) -> None:
         step = self.plant_time_step_s
