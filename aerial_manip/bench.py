@@ -5,7 +5,6 @@ hover_rtf ≥ 50, mission_rtf ≥ 10, linearize_ms ≤ 10, kv_sweep_s (serial) �
 figures are printed and written to ``bench.json``; no test asserts them.
 """
 
-import json
 import os
 import platform
 import resource
@@ -21,6 +20,7 @@ from .config import ConfigError, Scenario
 from .crossval.planar_scipy import planar_crossval
 from .hover import linearize_hover, make_hover_diagram, simulate_hover, trim_and_linearize
 from .mission import MissionScenario, make_mission_diagram, simulate_mission
+from .results import write_json_atomic
 from .timing import stats as _stats
 from .timing import timed as _timed
 
@@ -98,7 +98,7 @@ def run_bench(*, quick: bool = False, repeat: int = 3, out=None) -> dict:
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        (out / "bench.json").write_text(json.dumps(result, indent=2))
+        write_json_atomic(out / "bench.json", result)
     return result
 
 

@@ -10,13 +10,15 @@ its own generator; nothing depends on the process or on the order the runs finis
 Each run is one row of ``runs.csv``; a run that fails (an exception) or diverges is a row
 with its reason, never a lost campaign. ``summary.json`` holds per variant the success
 rate with its Wilson 95 % interval, the distributions of the figures and every abort
-reason counted.
+reason counted. A campaign stopped from outside (``run_campaign(..., stop=...)``, the
+command line's SIGINT/SIGTERM) keeps the rows it has; the others are rows with the outcome
+"not run", left out of the statistics, and the summary says ``interrupted``.
 """
 
 import copy
 import csv
 import dataclasses
-import json
+import functools
 import math
 import time
 import traceback
@@ -26,11 +28,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..config import ConfigError, check_positive, fail, load_scenario
+from ..config import ConfigError, check_positive, fail, load_scenario, parse_yaml, read_config_file
 from ..mission import MissionScenario, make_mission_diagram, simulate_mission
 from ..mission.run import mission_summary
 from ..plant import perturb_inertial_parameters
 from ..plotting import plot_campaign
+from ..results import atomic_path, write_json_atomic
 from .parallel import iterate_ordered
 from .stats import distribution, wilson_interval
 
@@ -132,11 +135,8 @@ def load_campaign(*, filename: str | Path | None = None, data: str | None = None
     """A campaign file: ``runs``, ``seed``, ``mission`` (a mission overlay), ``variants``
     (name -> overlay), ``uncertainty`` (UncertaintyConfig); every key optional."""
     source = str(filename) if filename is not None else "<data>"
-    text = Path(filename).read_text() if filename is not None else data
-    try:
-        raw = yaml.safe_load(text) or {}
-    except yaml.YAMLError as error:
-        raise ConfigError(f"{source}: malformed YAML: {error}") from None
+    text = read_config_file(filename) if filename is not None else data
+    raw = parse_yaml(text, source) or {}
     if not isinstance(raw, dict):
         raise ConfigError(f"{source}: expected a mapping of {sorted(_TOP_KEYS)}, got {type(raw).__name__}")
     unknown = set(raw) - _TOP_KEYS
@@ -213,8 +213,16 @@ def _time_to_extraction(summary: dict):
     return next((p["t_start"] for p in summary["phases"] if p["name"] == "retreat"), None)
 
 
-def run_case(case: CampaignCase) -> dict:
-    """One campaign run as a row; a failing run is a row with its error (never raises)."""
+def not_run_row(case: CampaignCase) -> dict:
+    """The row of a run that a stopped campaign did not finish (outcome "not run")."""
+    return dict(run=case.index, variant=case.variant, **case.sampled, not_run=True, completed=False,
+                pole_extracted=False, abort_reason=None, divergence=None, error=None,
+                **{name: None for name in FIGURES}, sim_time_s=None, wall_time_s=None)
+
+
+def run_case(case: CampaignCase, stop=None) -> dict:
+    """One campaign run as a row; a failing run is a row with its error (never raises).
+    ``stop`` (in this process only): see simulate_mission; a run it stops is "not run"."""
     row = dict(run=case.index, variant=case.variant, **case.sampled)
     try:
         md = make_mission_diagram(case.mission)
@@ -225,7 +233,9 @@ def run_case(case: CampaignCase) -> dict:
                 perturb_inertial_parameters(md.am, plant_context, np.random.default_rng(case.model_error_seed),
                                             case.model_error)
 
-        run = simulate_mission(md, prepare=prepare)
+        run = simulate_mission(md, prepare=prepare, stop=stop)
+        if run.interruption is not None:
+            return not_run_row(case)
         summary = mission_summary(md, run)
         row.update(
             completed=summary["completed"], pole_extracted=summary["pole_extracted_true"],
@@ -243,7 +253,10 @@ def run_case(case: CampaignCase) -> dict:
 
 
 def outcome(row: dict) -> str:
-    """"completed", or why not: the divergence, the error, the abort reason, or the time limit."""
+    """"completed", or why not: the divergence, the error, the abort reason, or the time limit;
+    "not run" for a run a stopped campaign did not finish."""
+    if row.get("not_run"):
+        return "not run"
     if row["completed"]:
         return "completed"
     if row.get("error"):
@@ -255,12 +268,14 @@ def outcome(row: dict) -> str:
     return "time limit"
 
 
-def summarize(rows: list[dict], config: CampaignConfig, wall_time_s: float) -> dict:
+def summarize(rows: list[dict], config: CampaignConfig, wall_time_s: float, *, interrupted: bool = False) -> dict:
     """Per variant: runs, successes, success rate and its Wilson 95 % interval, the
-    distributions of FIGURES over the runs that have them, and the outcomes counted."""
+    distributions of FIGURES over the runs that have them, and the outcomes counted;
+    rows "not run" are only counted (``not_run``)."""
     variants = {}
     for name in config.variants:
-        mine = [row for row in rows if row["variant"] == name]
+        not_run = sum(bool(row.get("not_run")) for row in rows if row["variant"] == name)
+        mine = [row for row in rows if row["variant"] == name and not row.get("not_run")]
         successes = sum(bool(row["completed"]) for row in mine)
         low, high = wilson_interval(successes, len(mine))
         outcomes: dict[str, int] = {}
@@ -271,8 +286,8 @@ def summarize(rows: list[dict], config: CampaignConfig, wall_time_s: float) -> d
             success_rate_wilson95=[low, high],
             figures={figure: distribution([row[figure] for row in mine if row[figure] is not None])
                      for figure in FIGURES},
-            outcomes=dict(sorted(outcomes.items(), key=lambda item: -item[1])))
-    return dict(runs_per_variant=config.runs, seed=config.seed, variants=variants,
+            outcomes=dict(sorted(outcomes.items(), key=lambda item: -item[1])), not_run=not_run)
+    return dict(runs_per_variant=config.runs, seed=config.seed, interrupted=interrupted, variants=variants,
                 uncertainty=dataclasses.asdict(config.uncertainty), wall_time_s=wall_time_s,
                 sim_time_s=float(sum(row["sim_time_s"] or 0.0 for row in rows)))
 
@@ -284,32 +299,57 @@ COLUMNS = ("run", "variant", "completed", "pole_extracted", "outcome", *FIGURES,
 
 def write_rows(rows: list[dict], path: Path) -> None:
     """The per-run table (CSV, one row per run, COLUMNS)."""
-    with open(path, "w", newline="") as handle:
+    with atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as handle:
         writer = csv.DictWriter(handle, fieldnames=COLUMNS, extrasaction="ignore")
         writer.writeheader()
         for row in rows:
             writer.writerow({**row, "outcome": outcome(row)})
 
 
-def run_campaign(config: CampaignConfig, out, *, executor=None, progress=None) -> dict:
+def run_campaign(config: CampaignConfig, out, *, executor=None, progress=None, stop=None) -> dict:
     """Runs every case of ``config`` (on ``executor``; None: in this process), writes
     runs.csv, summary.json and campaign.png to ``out``, returns the summary.
-    ``progress(done, total, row)`` is called as runs finish (in run order)."""
+    ``progress(done, total, row)`` is called as runs finish (in run order).
+
+    ``stop()``, if given, is asked after every finished run (and, in this process, during
+    a run: see simulate_mission); once it returns a reason the campaign stops collecting,
+    cancels what has not started, and writes the rows it has, the others "not run"
+    (a run that ended with KeyboardInterrupt in a worker, as a terminal's Ctrl-C does to
+    a process pool, is "not run" too), with ``interrupted`` true in the summary."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cases = sample_cases(config)
     start = time.perf_counter()
     rows = []
-    for row in iterate_ordered(run_case, cases, executor):
-        rows.append(row)
-        if progress is not None:
-            progress(len(rows), len(cases), row)
-    summary = summarize(rows, config, time.perf_counter() - start)
+    fn = functools.partial(run_case, stop=stop) if executor is None and stop is not None else run_case
+    results = iterate_ordered(fn, cases, executor)
+    interrupted = False
+    try:
+        for case in cases:
+            try:
+                row = next(results)
+            except KeyboardInterrupt:  # a worker's; ours would have set stop() first
+                if stop is None or not stop():
+                    raise
+                row = not_run_row(case)
+            if row.get("not_run"):
+                interrupted = True
+                break
+            rows.append(row)
+            if progress is not None:
+                progress(len(rows), len(cases), row)
+            if stop is not None and stop():
+                interrupted = True
+                break
+    finally:
+        results.close()  # cancels the futures that have not started
+    rows += [not_run_row(case) for case in cases[len(rows):]]
+    summary = summarize(rows, config, time.perf_counter() - start, interrupted=interrupted)
     write_rows(rows, out / "runs.csv")
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    plot_campaign(rows, summary, out / "campaign.png")
+    write_json_atomic(out / "summary.json", summary)
+    plot_campaign([row for row in rows if not row.get("not_run")], summary, out / "campaign.png")
     return summary
 
 
-__all__ = ["CampaignCase", "CampaignConfig", "UncertaintyConfig", "load_campaign", "outcome",
+__all__ = ["CampaignCase", "CampaignConfig", "UncertaintyConfig", "load_campaign", "not_run_row", "outcome",
            "run_campaign", "run_case", "sample_cases", "summarize"]

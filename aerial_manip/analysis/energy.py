@@ -86,6 +86,7 @@ from ..planar import (
 )
 from ..config import ConfigError
 from ..modes import continuous_state_names
+from ..results import write_json_atomic
 from .parallel import map_ordered
 
 __all__ = [
@@ -467,12 +468,10 @@ def energy_summary(result: dict[str, Any]) -> dict[str, Any]:
 def write_energy_summary(result: dict[str, Any], out_dir) -> Path:
     """Writes ``summary.json`` (energy_summary) into ``out_dir``, creating
     it; returns the path."""
-    import json
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "summary.json"
-    path.write_text(json.dumps(energy_summary(result), indent=2) + "\n")
+    write_json_atomic(path, energy_summary(result))
     return path
 
 

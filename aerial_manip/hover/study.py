@@ -3,7 +3,6 @@ hover of the coupling modes), and its summary and figures."""
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
@@ -14,6 +13,7 @@ from ..control.nominal import NominalModel
 from ..export import to_svg
 from ..frames import wrap_angle
 from ..plotting import plot_eigenvalues, plot_hover
+from ..results import write_json_atomic, write_text_atomic
 from .diagram import HoverDiagram, hover_context, make_hover_diagram
 from .simulate import HoverRun, simulate_hover
 from .trim import HoverLinearization, Trim, trim_and_linearize
@@ -201,5 +201,5 @@ def _write_hover_outputs(out: Path, hover: HoverDiagram, run: HoverRun, target, 
     if summary["eigenvalues"]:
         plot_eigenvalues([complex(*e) for e in summary["eigenvalues"]], out / "eigenvalues.png",
                          f"hover eigenvalues ({title})")
-    (out / "diagram.svg").write_text(to_svg(hover.diagram, max_depth=1))
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    write_text_atomic(out / "diagram.svg", to_svg(hover.diagram, max_depth=1))
+    write_json_atomic(out / "summary.json", summary)

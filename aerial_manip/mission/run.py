@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,6 +12,7 @@ from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import EventStatus
 
 from ..plotting import plot_mission
+from ..results import atomic_path, write_json_atomic, write_text_atomic
 from ..safety import Envelope, envelope_violation
 from .checks import TrueKinematics, estimator_metrics, paper_checks, phase_mask, rms, tracking_metrics, wall_metrics
 from .diagram import LOG_PERIOD_S, MissionDiagram, make_mission_diagram
@@ -36,6 +36,8 @@ class MissionRun:
     divergence: str | None
     wall_time_s: float
     sim_time_s: float
+    # Why the run was stopped from outside (``stop``), with when and in which phase, or None.
+    interruption: str | None = None
 
 
 def _ended(state: SupervisorState, t: float) -> bool:
@@ -43,13 +45,16 @@ def _ended(state: SupervisorState, t: float) -> bool:
 
 
 def simulate_mission(md: MissionDiagram, *, progress=None, meshcat=None,
-                     envelope: Envelope = Envelope(), prepare=None) -> MissionRun:
+                     envelope: Envelope = Envelope(), prepare=None, stop=None) -> MissionRun:
     """Runs the mission from the start waypoint until done/abort (+2 s) or ``duration_s``.
 
     A run that leaves ``envelope`` stops with a message saying when, in which phase and
     what, and keeps its logs. ``progress(t, duration, phase)`` is called after every
     chunk of simulated time and once at the end. ``prepare(md, context)``, if given, may
     change the initial context (a campaign's model error) before the simulation starts.
+    ``stop()``, if given, is asked every MONITOR_PERIOD_S of simulated time; a reason it
+    returns (e.g. "SIGINT") stops the run there, which keeps its logs and says so in
+    ``interruption``.
     """
     diagram, plant, am = md.diagram, md.am.plant, md.am
     context = diagram.CreateDefaultContext()
@@ -63,7 +68,7 @@ def simulate_mission(md: MissionDiagram, *, progress=None, meshcat=None,
         # The 1 kHz sensors (LWR joints, F/T) restart the integrator every millisecond and
         # their noise makes every restart a small discontinuity: a fixed 1 ms RK2 step,
         # aligned with the fastest sensor, beats error control here.
-        ResetIntegratorFromFlags(simulator, "runge_kutta2", 1.0 / md.mission.sensors.joints.rate_hz)
+        ResetIntegratorFromFlags(simulator, "runge_kutta2", md.mission.simulation_step_s())
     supervisor_context = md.supervisor.GetMyContextFromRoot(context)
     report = {}
     duration = md.mission.duration_s
@@ -77,6 +82,10 @@ def simulate_mission(md: MissionDiagram, *, progress=None, meshcat=None,
             return EventStatus.DidNothing()
         next_check[0] = t + MONITOR_PERIOD_S
         state = md.supervisor.state(supervisor_context)
+        reason = stop() if stop is not None else None
+        if reason:
+            report["interruption"] = f"{reason} at t = {t:.2f} s, phase {state.phase}"
+            return EventStatus.ReachedTermination(None, report["interruption"])
         what = envelope_violation(plant.GetPositionsAndVelocities(plant_context, am.airframe), envelope)
         if what is not None:
             report["divergence"] = f"t = {t:.2f} s, phase {state.phase}: {what}"
@@ -96,7 +105,7 @@ def simulate_mission(md: MissionDiagram, *, progress=None, meshcat=None,
         state = md.supervisor.state(supervisor_context)
         if progress is not None:
             progress(context.get_time(), duration, state.phase)
-        if "divergence" in report or _ended(state, context.get_time()):
+        if "divergence" in report or "interruption" in report or _ended(state, context.get_time()):
             break
     wall = time.perf_counter() - start
     if meshcat is not None:
@@ -112,7 +121,8 @@ def simulate_mission(md: MissionDiagram, *, progress=None, meshcat=None,
     if state.log[-1][2] is None:
         state.log[-1][2] = context.get_time()
     return MissionRun(logs=logs, supervisor_state=state, completed=state.phase == "done" and "divergence" not in report,
-                      divergence=report.get("divergence"), wall_time_s=wall, sim_time_s=context.get_time())
+                      divergence=report.get("divergence"), wall_time_s=wall, sim_time_s=context.get_time(),
+                      interruption=report.get("interruption"))
 
 
 def mission_summary(md: MissionDiagram, run: MissionRun, kin: TrueKinematics | None = None) -> dict:
@@ -153,15 +163,20 @@ def mission_summary(md: MissionDiagram, run: MissionRun, kin: TrueKinematics | N
         cog_deviation_estimated_rms_m=rms(logs["cog_distance_estimated"][:, 0], working),
         estimator=estimator_metrics(logs, phases), **wall, paper_checks=paper_checks(md, logs, phases, kin, wall),
         abort_reason=state.reason, divergence=run.divergence,
+        interrupted=run.interruption is not None, interruption=run.interruption,
         sim_time_s=float(run.sim_time_s), wall_time_s=float(run.wall_time_s),
         real_time_factor=float(run.sim_time_s / run.wall_time_s) if run.wall_time_s > 0 else None,
         seed=int(md.mission.sensors.seed), airframe=md.mission.scenario.airframe.name,
         coupling=md.mission.scenario.coupling)
 
 
-def run_mission(mission: MissionScenario, out, *, replay: bool = True, progress=None) -> dict:
-    """Builds, simulates and writes a mission to ``out``: summary.json, fig6–fig10, log.npz,
-    replay.html (a self-contained Meshcat recording). Returns the summary."""
+def run_mission(mission: MissionScenario, out, *, replay: bool = True, progress=None, stop=None) -> dict:
+    """Builds, simulates and writes a mission to ``out``: summary.json, log.npz, fig6–fig10,
+    replay.html (a self-contained Meshcat recording). Returns the summary.
+
+    A run stopped by ``stop`` (see simulate_mission) or by a divergence writes the same
+    files from what it logged, with ``interrupted``/``interruption`` or ``divergence`` in
+    the summary. The logs and the summary come first, each written atomically."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     meshcat = None
@@ -169,12 +184,13 @@ def run_mission(mission: MissionScenario, out, *, replay: bool = True, progress=
         from pydrake.geometry import StartMeshcat  # starts a server: only when a replay is wanted
         meshcat = StartMeshcat()
     md = make_mission_diagram(mission, meshcat=meshcat)
-    run = simulate_mission(md, progress=progress, meshcat=meshcat)
+    run = simulate_mission(md, progress=progress, meshcat=meshcat, stop=stop)
     kin = TrueKinematics(md, run.logs)
     summary = mission_summary(md, run, kin)
-    np.savez_compressed(out / "log.npz", p_mE=kin.p_mE, p_mCoG=kin.p_mCoG, p_WE=kin.p_WE, **run.logs)
+    with atomic_path(out / "log.npz") as tmp:
+        np.savez_compressed(tmp, p_mE=kin.p_mE, p_mCoG=kin.p_mCoG, p_WE=kin.p_WE, **run.logs)
+    write_json_atomic(out / "summary.json", summary)
     plot_mission(run.logs, kin.p_mE, kin.p_mCoG, summary, out)
     if meshcat is not None:
-        (out / "replay.html").write_text(meshcat.StaticHtml())
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+        write_text_atomic(out / "replay.html", meshcat.StaticHtml())
     return summary
