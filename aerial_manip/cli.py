@@ -3,27 +3,106 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import math
+import signal
+import socket
 import sys
+import threading
 import time
 from pathlib import Path
 
 from .config import (AIRFRAMES, COUPLINGS, DECOUPLING_ROTOR_MODELS, DECOUPLINGS, ROTOR_MODELS, TURBULENCE_W20_KT,
-                     ConfigError)
+                     YAW_AXIS_COUPLINGS, ConfigError)
+from .results import folder_files, prepare_out_dir, write_manifest, write_text_atomic
 
 # --turbulence: off, or the intensity of an enabled turbulence section.
 TURBULENCE_CHOICES = ("off", *TURBULENCE_W20_KT)
+# --scheduler: how long a Dask scheduler has to answer, s.
+SCHEDULER_TIMEOUT_S = 3.0
+# Dask's default scheduler port, when --scheduler gives none.
+DASK_DEFAULT_PORT = 8786
+# --models of analyze energy (planar.PLANAR_DYNAMICS; a test checks they agree).
+PLANAR_MODELS = ("paper", "exact")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: "PROG: error: MESSAGE (see PROG --help)", exit 2."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+# Option types: each names what it expects; argparse prefixes the option ("argument --runs: ").
+def _int_at_least(low: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {text!r}")
+        return value
+    return parse
+
+
+def _float(text: str, *, positive: bool = False) -> float:
+    bound = "a finite number > 0" if positive else "a finite number"
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {bound}, got {text!r}") from None
+    if not math.isfinite(value) or (positive and value <= 0):
+        raise argparse.ArgumentTypeError(f"expected {bound}, got {text!r}")
+    return value
+
+
+def _finite_float(text: str) -> float:
+    return _float(text)
+
+
+def _positive_float(text: str) -> float:
+    return _float(text, positive=True)
+
+
+def _float_list(*, count: int | None = None, positive: bool = False):
+    """Comma-separated numbers (``count`` of them, or at least one)."""
+    def parse(text: str) -> list[float]:
+        what = (f"{count}" if count else "one or more") + " comma-separated " + (
+            "numbers > 0" if positive else "numbers")
+        try:
+            values = [_float(v, positive=positive) for v in text.split(",")]
+        except argparse.ArgumentTypeError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if count is not None and len(values) != count:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {len(values)} in {text!r}")
+        return values
+    return parse
+
+
+def _choice_list(choices):
+    """Comma-separated distinct names from ``choices``."""
+    def parse(text: str) -> list[str]:
+        names = text.split(",")
+        for name in names:
+            if name not in choices:
+                raise argparse.ArgumentTypeError(f"unknown {name!r} in {text!r}; allowed: {', '.join(choices)}")
+        if len(set(names)) != len(names):
+            raise argparse.ArgumentTypeError(f"a name given twice in {text!r}")
+        return names
+    return parse
 
 
 def _cmd_diagrams(args: argparse.Namespace) -> int:
     from .diagrams import diagram_specs
     from .export import to_svg
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    # The catalogue's own folder holds its YAML files: diagrams replaces the SVGs by name
+    # (no one-run-per-folder rule here).
+    out = _out_dir(args, "diagrams", one_run=False)
     for spec in diagram_specs():
         svg = to_svg(spec.build(), max_depth=spec.max_depth)
-        path = out / f"{spec.name}.svg"
-        path.write_text(svg)
+        path = write_text_atomic(out / f"{spec.name}.svg", svg)
         print(f"wrote {path}")
     return 0
 
@@ -34,12 +113,35 @@ def _default_out(kind: str) -> Path:
     return Path("results") / f"{kind}-{stamp}"
 
 
+def _out_dir(args: argparse.Namespace, kind: str, *, one_run: bool = True) -> Path:
+    """--out (or results/KIND-TIME), created and checked; with ``one_run`` it must be new,
+    empty, or (--overwrite) a previous run's folder (results.prepare_out_dir). Recorded in
+    ``args.out_dir``: main lists the run's files there when the command ends."""
+    out = Path(args.out) if args.out else _default_out(kind)
+    if not one_run and out.is_dir():
+        # The catalogue's folder (diagrams/): checked for writing only, see results.prepare_out_dir.
+        return prepare_out_dir(out, overwrite=True, check_only=True)
+    existed = out.is_dir()
+    out = prepare_out_dir(out, overwrite=getattr(args, "overwrite", False))
+    if one_run:
+        args.out_dir, args.out_dir_created, args.out_files_before = out, not existed, folder_files(out)
+    return out
+
+
+def _load_config(args: argparse.Namespace, loader, **kwargs):
+    """``loader(filename=--config, ...)``; its errors name --config and the file."""
+    try:
+        return loader(filename=args.config, **kwargs)
+    except ConfigError as error:
+        raise ConfigError(f"--config {error}") from None
+
+
 def _scenario_from_args(args: argparse.Namespace):
     """The scenario file (or the defaults) with the command-line overrides applied."""
     import dataclasses
 
     from .config import Scenario, load_scenario
-    scenario = load_scenario(filename=args.config) if args.config else Scenario()
+    scenario = _load_config(args, load_scenario) if args.config else Scenario()
     if getattr(args, "airframe", None):
         scenario.airframe.name = args.airframe
     if getattr(args, "rotor", None):
@@ -75,31 +177,16 @@ def _apply_turbulence(turbulence, choice: str | None) -> None:
             turbulence.intensity = choice
 
 
-def _parse_vector(text: str, name: str, size: int = 3):
-    try:
-        values = [float(v) for v in text.split(",")]
-    except ValueError:
-        raise ConfigError(f"{name}: expected {size} comma-separated numbers, got {text!r}") from None
-    if len(values) != size:
-        raise ConfigError(f"{name}: expected {size} comma-separated numbers, got {text!r}")
-    return values
-
-
 def _cmd_hover(args: argparse.Namespace) -> int:
     import json
 
-    from .hover import hover_study
     scenario = _scenario_from_args(args)
-    if args.duration <= 0:
-        raise ConfigError(f"--duration: must be > 0 s, got {args.duration}")
-    ee_target = None
-    if args.ee_target is not None:
-        if scenario.coupling == "none":
-            raise ConfigError("--ee-target: needs a coupling mode (--coupling), the joint hold has no target")
-        ee_target = _parse_vector(args.ee_target, "--ee-target")
+    if args.ee_target is not None and scenario.coupling == "none":
+        raise ConfigError("--ee-target: needs a coupling mode (--coupling), the joint hold has no target")
     step = args.step_m if args.step_m is not None else (2.0 if scenario.coupling == "none" else 0.0)
-    out = Path(args.out) if args.out else _default_out("hover")
-    summary = hover_study(scenario, step_m=step, duration_s=args.duration, ee_target_W=ee_target, out=out)
+    out = _out_dir(args, "hover")
+    from .hover import hover_study  # (validation first: this import takes seconds)
+    summary = hover_study(scenario, step_m=step, duration_s=args.duration, ee_target_W=args.ee_target, out=out)
     keys = ["equilibrium_residual", "max_real_part", "cross_coupling_ratio", "position_error_final_m",
             "settling_time_s", "overshoot_percent", "helicopter_position_deviation_rms_m",
             "max_joint_torque_Nm", "diverged", "wall_time_s"]
@@ -115,59 +202,88 @@ def _cmd_hover(args: argparse.Namespace) -> int:
     return 0
 
 
-def _executor(args: argparse.Namespace):
-    """A Dask cluster's executor (``--scheduler``), a process pool (``--workers`` > 1) or None."""
-    if getattr(args, "scheduler", None):
+def _scheduler_client(address: str):
+    """A dask.distributed Client of the scheduler at ``address``; ConfigError naming
+    --scheduler when nothing answers within SCHEDULER_TIMEOUT_S (a plain TCP connect
+    first: a closed port fails at once, without Dask's retries)."""
+    failure = f"--scheduler: no Dask scheduler answered at {address} within {SCHEDULER_TIMEOUT_S:g} s"
+    scheme, _, rest = address.rpartition("://")
+    if scheme in ("", "tcp", "tls"):
+        host, colon, port = rest.rpartition(":")
+        if not colon or "]" in port:  # no port (or an IPv6 address without one)
+            host, port = rest, str(DASK_DEFAULT_PORT)
+        if not host or not port.isdigit():
+            raise ConfigError(f"--scheduler: expected [tcp://]HOST[:PORT], got {address!r}")
         try:
-            from distributed import Client
-        except ImportError:
-            raise ConfigError("--scheduler: needs dask.distributed (pip install 'aerial-manip[dask]')") from None
-        return Client(args.scheduler).get_executor()
-    if getattr(args, "workers", 1) and args.workers > 1:
-        from .analysis.parallel import make_executor
-        return make_executor("process", max_workers=args.workers)
-    return None
+            socket.create_connection((host.strip("[]"), int(port)), timeout=SCHEDULER_TIMEOUT_S).close()
+        except OSError as error:
+            raise ConfigError(f"{failure} ({error.strerror or error})") from None
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ConfigError("--scheduler: needs dask.distributed (pip install 'aerial-manip[dask]')") from None
+    try:
+        return Client(address, timeout=f"{SCHEDULER_TIMEOUT_S}s")
+    except (OSError, ValueError) as error:  # TimeoutError is an OSError; ValueError: a bad address
+        raise ConfigError(f"{failure} ({str(error).splitlines()[0] if str(error) else type(error).__name__})") from None
 
 
 class _executor_scope:
-    """``with _executor_scope(args) as executor``: shuts a process pool down afterwards."""
+    """``with _executor_scope(args) as executor``: a Dask cluster's executor
+    (``--scheduler``), a process pool (``--workers`` > 1) or None; shut down afterwards.
+    After an interruption (``args.stop()``) a pool's busy workers are ended, not awaited."""
 
     def __init__(self, args):
-        self._executor = _executor(args)
+        self._args, self._client, self._executor = args, None, None
+        workers, scheduler = getattr(args, "workers", 1), getattr(args, "scheduler", None)
+        if scheduler and workers > 1:
+            raise ConfigError("--workers: runs on this machine; --scheduler runs on a cluster: give one of them")
+        if scheduler:
+            self._client = _scheduler_client(scheduler)
+            self._executor = self._client.get_executor()
+        elif workers > 1:
+            from .analysis.parallel import make_executor
+            self._executor = make_executor("process", max_workers=workers)
 
     def __enter__(self):
         return self._executor
 
     def __exit__(self, *exc):
-        if hasattr(self._executor, "shutdown"):
-            self._executor.shutdown()
+        stopped = exc[0] is not None or bool(getattr(self._args, "stop", lambda: None)())
+        if stopped and hasattr(self._executor, "_processes"):
+            # A ProcessPoolExecutor: end its busy workers (Python < 3.14 has no public way).
+            for process in list((self._executor._processes or {}).values()):
+                process.terminate()
+        if self._executor is not None:
+            self._executor.shutdown(wait=True, cancel_futures=stopped)
+        if self._client is not None:
+            self._client.close()
         return False
 
 
 def _write_json(out: Path, summary: dict) -> None:
-    import json
+    from .results import write_json_atomic
     out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    write_json_atomic(out / "summary.json", summary, default=float)
 
 
 def _cmd_analyze_energy(args: argparse.Namespace) -> int:
     from .analysis.energy import EnergyStudyConfig, energy_study, format_energy_table, write_energy_summary
     from .plotting import plot_energy_study
-    out = Path(args.out) if args.out else _default_out("energy")
     options = {}
-    if args.duration:
+    if args.duration is not None:
         options["duration"] = args.duration
     if args.models:
-        options["models"] = tuple(args.models.split(","))
+        options["models"] = tuple(args.models)
+    if args.kv_multiples:
+        options["k_v"] = tuple(args.kv_multiples)
     try:
-        if args.kv_multiples:
-            options["k_v"] = tuple(float(v) for v in args.kv_multiples.split(","))
         config = EnergyStudyConfig(**options)
     except ValueError as error:
         raise ConfigError(str(error)) from None
     with _executor_scope(args) as executor:
+        out = _out_dir(args, "energy")
         result = energy_study(config, executor=executor)
-    out.mkdir(parents=True, exist_ok=True)
     plot_energy_study(result, out)
     write_energy_summary(result, out)
     for model in result["models"]:
@@ -179,17 +295,19 @@ def _cmd_analyze_energy(args: argparse.Namespace) -> int:
 
 
 def _cmd_analyze_eigen(args: argparse.Namespace) -> int:
-    from .analysis.eigen import eigen_study
-    from .plotting import plot_eigenvalues
-    scenario = _scenario_from_args(args)
+    from .config import YAW_JOINT_AIRFRAMES
+    if args.coupling in YAW_AXIS_COUPLINGS and args.airframe is None:
+        args.airframe = YAW_JOINT_AIRFRAMES[0]  # the yaw-axis modes exist there only
+    scenario = _scenario_from_args(args)  # refuses a yaw-axis mode on --airframe main_tail
     scenario.disturbance.enabled = False  # eigenvalues of the undisturbed hover
-    out = Path(args.out) if args.out else _default_out("eigen")
-    airframes = [args.airframe] if args.airframe else ["main_tail", "flettner"]
+    airframes = [args.airframe] if args.airframe else list(AIRFRAMES)
     couplings = [args.coupling] if args.coupling else list(COUPLINGS)
     with _executor_scope(args) as executor:
+        out = _out_dir(args, "eigen")
+        from .analysis.eigen import eigen_study
+        from .plotting import plot_eigenvalues
         result = eigen_study(scenario, airframes=airframes, couplings=couplings,
                              decouplings=[args.decoupling] if args.decoupling else ["D"], executor=executor)
-    out.mkdir(parents=True, exist_ok=True)
     control = scenario.helicopter_control
     block = args.decoupling or "D"
     inverted = scenario.rotor.model if control.decoupling_rotor_model == "same" else "lumped"
@@ -216,39 +334,54 @@ def _cmd_analyze_eigen(args: argparse.Namespace) -> int:
 def _cmd_analyze_sweep(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from .analysis.sweeps import kv_eigenvalues, sweep
-    from .plotting import plot_root_locus, plot_sweep
+    from .analysis.sweeps import kv_eigenvalues, stability_map, sweep, with_parameter
+    from .plotting import plot_root_locus, plot_stability_map, plot_sweep
     scenario = _scenario_from_args(args)
-    out = Path(args.out) if args.out else _default_out(f"sweep-{args.parameter}")
+
+    def grid(option: str, parameter: str, low: float, high: float, count: float):
+        """LOW HIGH COUNT checked (COUNT a whole number >= 2, LOW < HIGH, both ends valid
+        values of ``parameter``: the range between them is too) -> the values."""
+        given = " ".join(f"{v:g}" for v in (low, high, count))
+        if not (count == int(count) and count >= 2 and high > low):
+            raise ConfigError(f"{option}: expected LOW HIGH COUNT with HIGH > LOW and a whole COUNT >= 2, got {given}")
+        if parameter == "f_bw" and scenario.rotor.model != "lumped":
+            raise ConfigError(f"{option}: f_bw is the lumped rotor's torque bandwidth; the {scenario.rotor.model} "
+                              "rotor of --config has no such lag")
+        for end in (low, high):
+            try:
+                with_parameter(scenario, parameter, end)
+            except ConfigError as error:
+                raise ConfigError(f"{option}: {parameter} = {end:g}: {error}") from None
+        return np.linspace(low, high, int(count))
+
+    values = grid("--range", args.parameter, *args.range)
     if args.map:
-        from .analysis.sweeps import stability_map
-        from .plotting import plot_stability_map
-        parameter_y, low_y, high_y, count_y = args.map[0], *map(float, args.map[1:])
-        if not (count_y >= 2 and high_y > low_y):
-            raise ConfigError(f"--map: expected PARAMETER LOW HIGH COUNT with HIGH > LOW and COUNT >= 2, got {args.map}")
-        low, high, count = args.range
+        parameter_y, *numbers = args.map
+        if parameter_y not in SWEEP_CHOICES or parameter_y == args.parameter:
+            raise ConfigError(f"--map: PARAMETER must be one of {', '.join(SWEEP_CHOICES)} other than --parameter "
+                              f"{args.parameter}, got {parameter_y!r}")
+        try:
+            numbers = [_finite_float(v) for v in numbers]
+        except argparse.ArgumentTypeError:
+            raise ConfigError(f"--map: expected PARAMETER LOW HIGH COUNT (numbers), got {' '.join(args.map)}") from None
+        values_y = grid("--map", parameter_y, *numbers)
         with _executor_scope(args) as executor:
-            result = stability_map(scenario, args.parameter, np.linspace(low, high, int(count)), parameter_y,
-                                   np.linspace(low_y, high_y, int(count_y)), executor=executor)
-        out.mkdir(parents=True, exist_ok=True)
+            out = _out_dir(args, f"sweep-{args.parameter}")
+            result = stability_map(scenario, args.parameter, values, parameter_y, values_y, executor=executor)
         plot_stability_map(result, out / "stability_map.png")
         _write_json(out, result)
         print(f"stability map {args.parameter} × {parameter_y}: results in {out}")
         return 0
-    low, high, count = args.range
-    if not (count >= 2 and high > low):
-        raise ConfigError(f"--range: expected LOW HIGH COUNT with HIGH > LOW and COUNT >= 2, got {args.range}")
-    values = np.linspace(low, high, int(count))
-    if args.parameter == "k_v":
-        # Exact: the hover loop is affine in k_v (see analysis.sweeps.kv_eigenvalues).
-        eigenvalue_sets = kv_eigenvalues(scenario, values)
-        result = dict(parameter="k_v", values=values.tolist(),
-                      max_real_part=[float(e.real.max()) for e in eigenvalue_sets])
-    else:
-        with _executor_scope(args) as executor:
+    with _executor_scope(args) as executor:
+        out = _out_dir(args, f"sweep-{args.parameter}")
+        if args.parameter == "k_v":
+            # Exact: the hover loop is affine in k_v (see analysis.sweeps.kv_eigenvalues).
+            eigenvalue_sets = kv_eigenvalues(scenario, values)
+            result = dict(parameter="k_v", values=values.tolist(),
+                          max_real_part=[float(e.real.max()) for e in eigenvalue_sets])
+        else:
             result = sweep(scenario, args.parameter, values, executor=executor)
-        eigenvalue_sets = None
-    out.mkdir(parents=True, exist_ok=True)
+            eigenvalue_sets = None
     plot_sweep(result, out / "max_real_part.png")
     if eigenvalue_sets is not None:
         plot_root_locus(values, eigenvalue_sets, out / "root_locus.png", "k_v (1/s)")
@@ -264,12 +397,11 @@ def _cmd_analyze_robustness(args: argparse.Namespace) -> int:
     from .analysis.robustness import RobustnessConfig, robustness_study
     from .plotting import plot_robustness
     scenario = _scenario_from_args(args)
-    out = Path(args.out) if args.out else _default_out("robustness")
-    config = RobustnessConfig(levels=[float(v) for v in args.levels.split(",")], samples=args.samples,
-                              seed=args.seed, airframe=scenario.airframe.name)
+    config = RobustnessConfig(levels=args.levels, samples=args.samples, seed=args.seed,
+                              airframe=scenario.airframe.name).validate()
     with _executor_scope(args) as executor:
+        out = _out_dir(args, "robustness")
         summary = robustness_study(config, scenario, executor=executor)
-    out.mkdir(parents=True, exist_ok=True)
     plot_robustness(summary, out / "robustness.png")
     _write_json(out, summary)
     for variant, levels in summary["variants"].items():
@@ -284,7 +416,7 @@ def _mission_from_args(args: argparse.Namespace):
     """The mission file (or the defaults) with the command-line overrides applied."""
     from .config import load_scenario
     from .mission import MissionScenario
-    mission = load_scenario(filename=args.config, schema=MissionScenario) if args.config else MissionScenario()
+    mission = _load_config(args, load_scenario, schema=MissionScenario) if args.config else MissionScenario()
     if args.airframe:
         mission.scenario.airframe.name = args.airframe
     if args.coupling:
@@ -302,7 +434,7 @@ def _cmd_mission(args: argparse.Namespace) -> int:
 
     from .mission import run_mission
     mission = _mission_from_args(args)
-    out = Path(args.out) if args.out else _default_out("mission")
+    out = _out_dir(args, "mission")
 
     def progress(t, total, phase):
         width = 30
@@ -310,13 +442,16 @@ def _cmd_mission(args: argparse.Namespace) -> int:
         print(f"\r[{'#' * done}{'.' * (width - done)}] t = {t:5.1f} s  {phase:12s}", end="", file=sys.stderr,
               flush=True)
 
-    summary = run_mission(mission, out, replay=args.replay, progress=progress)
+    summary = run_mission(mission, out, replay=args.replay, progress=progress, stop=args.stop)
     print(file=sys.stderr)
     keys = ("completed", "grasped", "pole_extracted", "max_interaction_force_N", "ee_tracking_error_rms_m",
             "helicopter_position_deviation_rms_m", "cog_deviation_rms_m", "sim_time_s", "wall_time_s",
             "real_time_factor")
     print(json.dumps({k: summary[k] for k in keys}, indent=2))
     print("phases: " + " → ".join(f"{p['name']} ({p['t_start']:.1f} s)" for p in summary["phases"]))
+    if summary["interrupted"]:
+        print(f"{args.prog}: interrupted by {summary['interruption']}; what it had is in {out}", file=sys.stderr)
+        return _signal_exit_code(args.stop())
     if summary["divergence"]:
         print(f"aerial-manip: mission diverged: {summary['divergence']}", file=sys.stderr)
     elif summary["abort_reason"]:
@@ -328,7 +463,7 @@ def _cmd_mission(args: argparse.Namespace) -> int:
 def _campaign_from_args(args: argparse.Namespace):
     """The campaign file (or the defaults) with the command-line overrides applied."""
     from .analysis.campaign import CampaignConfig, load_campaign
-    config = load_campaign(filename=args.config) if args.config else CampaignConfig()
+    config = _load_config(args, load_campaign) if args.config else CampaignConfig()
     if args.runs is not None:
         config.runs = args.runs
     if args.seed is not None:
@@ -336,7 +471,7 @@ def _campaign_from_args(args: argparse.Namespace):
     if args.duration is not None:
         config.mission.duration_s = args.duration
     if args.couplings:
-        config.variants = {name: {"scenario": {"coupling": name}} for name in args.couplings.split(",")}
+        config.variants = {name: {"scenario": {"coupling": name}} for name in args.couplings}
     return config.validate()
 
 
@@ -345,7 +480,6 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
 
     from .analysis.campaign import outcome, run_campaign
     config = _campaign_from_args(args)
-    out = Path(args.out) if args.out else _default_out("campaign")
     start = time.perf_counter()
 
     def progress(done, total, row):
@@ -358,19 +492,25 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
               file=sys.stderr, flush=True)
 
     with _executor_scope(args) as executor:
-        summary = run_campaign(config, out, executor=executor, progress=progress)
+        out = _out_dir(args, "campaign")
+        summary = run_campaign(config, out, executor=executor, progress=progress, stop=args.stop)
     print(file=sys.stderr)
     table = {name: dict(success_rate=v["success_rate"], wilson95=v["success_rate_wilson95"], outcomes=v["outcomes"])
              for name, v in summary["variants"].items()}
     print(json.dumps(table, indent=2))
     print(f"{sum(v['runs'] for v in summary['variants'].values())} runs in {summary['wall_time_s']:.0f} s; "
           f"results in {out}")
+    if summary["interrupted"]:
+        not_run = sum(v["not_run"] for v in summary["variants"].values())
+        print(f"{args.prog}: interrupted by {args.stop()}; {not_run} runs not run, the others are in {out}",
+              file=sys.stderr)
+        return _signal_exit_code(args.stop())
     return 0
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench import format_bench, run_bench
-    out = Path(args.out) if args.out else _default_out("bench")
+    out = _out_dir(args, "bench")
     result = run_bench(quick=args.quick, repeat=args.repeat, out=out)
     print(format_bench(result))
     print(f"results in {out}")
@@ -384,117 +524,140 @@ def _add_rotor_arguments(parser) -> None:
                         help="the rotor block D inverts: same as --rotor (default), or lumped")
 
 
+def _add_out_arguments(parser, kind: str) -> None:
+    parser.add_argument("--out", help=f"output folder, new or empty (default: results/{kind}-TIME)")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="--out may hold a previous run's results: remove the files its manifest.json lists first")
+
+
+def _add_executor_arguments(parser, what: str) -> None:
+    parser.add_argument("--workers", type=_int_at_least(1), default=1, help="local worker processes (>= 1)")
+    parser.add_argument("--scheduler", help=f"Dask scheduler address, [tcp://]HOST[:PORT] (runs the {what} there; "
+                                            f"it must answer within {SCHEDULER_TIMEOUT_S:g} s)")
+
+
+def _command(commands, name: str, help_text: str, run):
+    parser = commands.add_parser(name, help=help_text)
+    parser.set_defaults(run=run, prog=parser.prog)
+    return parser
+
+
 def _add_hover_command(commands) -> None:
-    hover = commands.add_parser(
-        "hover", help="trim, linearise and simulate a position step of the hovering closed loop")
+    hover = _command(commands, "hover", "trim, linearise and simulate a position step of the hovering closed loop",
+                     _cmd_hover)
     hover.add_argument("--config", help="scenario YAML overlay")
     hover.add_argument("--airframe", choices=AIRFRAMES)
     hover.add_argument("--decoupling", choices=DECOUPLINGS, help="block D of Fig. 4")
     _add_rotor_arguments(hover)
     hover.add_argument("--compensator", action=argparse.BooleanOptionalAction, default=None,
                        help="compensator C (F/T wrench fed to the rotor torques)")
-    hover.add_argument("--kv", type=float, help="outer velocity gain k_v (1/s)")
+    hover.add_argument("--kv", type=_positive_float, help="outer velocity gain k_v (1/s, > 0)")
     hover.add_argument("--coupling", choices=[c for c in COUPLINGS if c != "none"],
                        help="run the Cartesian impedance arm controller in this coupling mode")
-    hover.add_argument("--ee-target", help="end-effector target x,y,z in W (m; coupling modes)")
+    hover.add_argument("--ee-target", type=_float_list(count=3),
+                       help="end-effector target x,y,z in W (m; coupling modes)")
     hover.add_argument("--disturbance", action=argparse.BooleanOptionalAction, default=None,
                        help="lateral gust + target sway (default: on with --coupling)")
     hover.add_argument("--turbulence", choices=TURBULENCE_CHOICES,
                        help="Dryden turbulence and its loads (MIL-F-8785C intensity; default: the config's)")
-    hover.add_argument("--step-m", type=float, default=None,
+    hover.add_argument("--step-m", type=_finite_float, default=None,
                        help="position step along x (m; default 2, or 0 with --coupling)")
-    hover.add_argument("--duration", type=float, default=15.0, help="simulated time (s)")
-    hover.add_argument("--out", help="output folder (default: results/hover-TIME)")
-    hover.set_defaults(run=_cmd_hover)
+    hover.add_argument("--duration", type=_positive_float, default=15.0, help="simulated time (s, > 0)")
+    _add_out_arguments(hover, "hover")
 
 
 def _add_mission_command(commands) -> None:
-    mission = commands.add_parser("mission", help="the grasp-and-pull mission of the paper's sec. V")
+    mission = _command(commands, "mission", "the grasp-and-pull mission of the paper's sec. V", _cmd_mission)
     mission.add_argument("--config", help="mission YAML overlay (MissionScenario)")
     mission.add_argument("--airframe", choices=AIRFRAMES)
     mission.add_argument("--coupling", choices=[c for c in COUPLINGS if c != "none"])
-    mission.add_argument("--seed", type=int, help="seed of every sensor's noise")
-    mission.add_argument("--duration", type=float, help="simulated time limit (s; default 120)")
+    mission.add_argument("--seed", type=_int_at_least(0), help="seed of every sensor's noise (>= 0)")
+    mission.add_argument("--duration", type=_positive_float, help="simulated time limit (s, > 0; default 120)")
     mission.add_argument("--turbulence", choices=TURBULENCE_CHOICES,
                          help="Dryden turbulence and its loads (MIL-F-8785C intensity; default: the config's)")
     mission.add_argument("--replay", action=argparse.BooleanOptionalAction, default=True,
                          help="write replay.html, a Meshcat recording (default: on)")
-    mission.add_argument("--out", help="output folder (default: results/mission-TIME)")
-    mission.set_defaults(run=_cmd_mission)
+    _add_out_arguments(mission, "mission")
 
 
 def _add_campaign_command(commands) -> None:
-    campaign = commands.add_parser(
-        "campaign", help="Monte-Carlo missions: seeds and sampled uncertainties, success rates (runs.csv)")
+    campaign = _command(commands, "campaign",
+                        "Monte-Carlo missions: seeds and sampled uncertainties, success rates (runs.csv)", _cmd_campaign)
     campaign.add_argument("--config", help="campaign YAML (runs, seed, mission, variants, uncertainty)")
-    campaign.add_argument("--runs", type=int, help="missions per variant (default: the file's, or 100)")
-    campaign.add_argument("--seed", type=int, help="the campaign's seed (default 0)")
-    campaign.add_argument("--duration", type=float, help="every mission's simulated time limit (s)")
-    campaign.add_argument("--couplings", help="variants: comma-separated coupling modes (replaces the file's)")
-    campaign.add_argument("--workers", type=int, default=1, help="local worker processes")
-    campaign.add_argument("--scheduler", help="Dask scheduler address (runs the missions there)")
-    campaign.add_argument("--out", help="output folder (default: results/campaign-TIME)")
-    campaign.set_defaults(run=_cmd_campaign)
+    campaign.add_argument("--runs", type=_int_at_least(1), help="missions per variant (>= 1; default: the file's, or 100)")
+    campaign.add_argument("--seed", type=_int_at_least(0), help="the campaign's seed (>= 0; default 0)")
+    campaign.add_argument("--duration", type=_positive_float, help="every mission's simulated time limit (s, > 0)")
+    campaign.add_argument("--couplings", type=_choice_list([c for c in COUPLINGS if c != "none"]),
+                          help="variants: comma-separated coupling modes (replaces the file's)")
+    _add_executor_arguments(campaign, "missions")
+    _add_out_arguments(campaign, "campaign")
 
 
 def _add_bench_command(commands) -> None:
-    bench = commands.add_parser("bench", help="speed and memory figures (bench.json)")
+    bench = _command(commands, "bench", "speed and memory figures (bench.json)", _cmd_bench)
     bench.add_argument("--quick", action="store_true", help="short runs (for CI)")
-    bench.add_argument("--repeat", type=int, default=3, help="runs per figure, >= 3 (min and median)")
-    bench.add_argument("--out", help="output folder (default: results/bench-TIME)")
-    bench.set_defaults(run=_cmd_bench)
+    bench.add_argument("--repeat", type=_int_at_least(3), default=3, help="runs per figure, >= 3 (min and median)")
+    _add_out_arguments(bench, "bench")
+
+
+# --parameter and --map of analyze sweep (analysis.sweeps.SWEEP_PARAMETERS; a test checks they agree).
+SWEEP_CHOICES = ("k_v", "k_q", "k_u", "f_bw", "q2", "q4")
 
 
 def _add_analyze_commands(commands) -> None:
     analyze = commands.add_parser("analyze", help="stability studies (paper secs. II–IV)")
     studies = analyze.add_subparsers(dest="study", required=True)
 
-    def study_parser(name, help_text, run):
-        study = studies.add_parser(name, help=help_text)
-        study.add_argument("--config", help="scenario YAML overlay")
-        study.add_argument("--out", help=f"output folder (default: results/{name}-TIME)")
-        study.add_argument("--workers", type=int, default=1, help="local worker processes")
-        study.add_argument("--scheduler", help="Dask scheduler address (runs the cases there)")
-        study.set_defaults(run=run)
+    def study_parser(name, help_text, run, *, scenario=True):
+        study = _command(studies, name, help_text, run)
+        if scenario:  # the planar energy study has its own model, no scenario file
+            study.add_argument("--config", help="scenario YAML overlay")
+        _add_out_arguments(study, name)
+        _add_executor_arguments(study, "cases")
         return study
 
     energy = study_parser("energy", "condition (10): energy flow H between helicopter and arm vs k_v",
-                          _cmd_analyze_energy)
-    energy.add_argument("--duration", type=float, help="simulated time per run (s; default 20)")
-    energy.add_argument("--kv-multiples", help="k_v values as multiples of the eq. (10) bound, comma-separated")
-    energy.add_argument("--models", help="equations of motion, comma-separated from paper,exact (default: both)")
+                          _cmd_analyze_energy, scenario=False)
+    energy.add_argument("--duration", type=_positive_float, help="simulated time per run (s, > 0; default 20)")
+    energy.add_argument("--kv-multiples", type=_float_list(positive=True),
+                        help="k_v values as multiples of the eq. (10) bound, comma-separated (> 0)")
+    energy.add_argument("--models", type=_choice_list(PLANAR_MODELS),
+                        help="equations of motion, comma-separated from paper,exact (default: both)")
     eigen = study_parser("eigen", "hover eigenvalues per airframe × coupling mode", _cmd_analyze_eigen)
     eigen.add_argument("--airframe", choices=AIRFRAMES)
-    eigen.add_argument("--coupling", choices=COUPLINGS)
+    eigen.add_argument("--coupling", choices=COUPLINGS,
+                       help="one coupling mode (default: all; kinematic_yaw and full_yaw on the flettner only)")
     eigen.add_argument("--decoupling", choices=DECOUPLINGS, help="block D of Fig. 4 (default D)")
     eigen.add_argument("--compensator", action=argparse.BooleanOptionalAction, default=None,
                        help="compensator C (with --coupling none; the other modes decide it)")
     _add_rotor_arguments(eigen)
     sweep = study_parser("sweep", "max real eigenvalue over a gain or bandwidth", _cmd_analyze_sweep)
-    sweep.add_argument("--parameter", choices=["k_v", "k_q", "k_u", "f_bw", "q2", "q4"], default="k_v")
+    sweep.add_argument("--parameter", choices=SWEEP_CHOICES, default="k_v")
     sweep.add_argument("--map", nargs=4, metavar=("PARAMETER", "LOW", "HIGH", "COUNT"),
                        help="a second parameter: a 2-D stability map over --parameter × this")
-    sweep.add_argument("--range", type=float, nargs=3, metavar=("LOW", "HIGH", "COUNT"),
+    sweep.add_argument("--range", type=_finite_float, nargs=3, metavar=("LOW", "HIGH", "COUNT"),
                        default=[0.2, 8.0, 200])
     sweep.add_argument("--airframe", choices=AIRFRAMES)
     sweep.add_argument("--decoupling", choices=DECOUPLINGS)
     robustness = study_parser("robustness", "Monte-Carlo: D̃ alone vs D with C under parameter variation",
                               _cmd_analyze_robustness)
-    robustness.add_argument("--samples", type=int, default=20)
-    robustness.add_argument("--levels", default="0.05,0.10", help="relative variations, comma-separated")
-    robustness.add_argument("--seed", type=int, default=1)
+    robustness.add_argument("--samples", type=_int_at_least(1), default=20, help="samples per level (>= 1)")
+    robustness.add_argument("--levels", type=_float_list(), default=[0.05, 0.10],
+                            help="relative variations in [0, 0.5), comma-separated")
+    robustness.add_argument("--seed", type=_int_at_least(0), default=1, help="seed of the variations (>= 0)")
     robustness.add_argument("--airframe", choices=AIRFRAMES)
 
 
 def make_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="aerial-manip",
-        description="Model, simulate and analyse a helicopter carrying a 7-DoF LWR arm.")
+        description="Model, simulate and analyse a helicopter carrying a 7-DoF LWR arm.",
+        epilog="Bad input: one line on stderr naming the option or field, exit code 2. SIGINT/SIGTERM: a "
+               "mission or campaign stops and writes what it has (exit 130/143); see README.")
     commands = parser.add_subparsers(dest="command", required=True)
-    diagrams = commands.add_parser(
-        "diagrams", help="draw every named diagram configuration of diagrams/ as SVG")
-    diagrams.add_argument("--out", default="diagrams", help="output folder (default: diagrams)")
-    diagrams.set_defaults(run=_cmd_diagrams)
+    diagrams = _command(commands, "diagrams", "draw every named diagram configuration of diagrams/ as SVG",
+                        _cmd_diagrams)
+    diagrams.add_argument("--out", default="diagrams", help="output folder (default: diagrams; SVGs replaced by name)")
     _add_hover_command(commands)
     _add_mission_command(commands)
     _add_campaign_command(commands)
@@ -503,13 +666,87 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _signal_exit_code(name: str | None) -> int:
+    """128 + the signal's number (130 SIGINT, 143 SIGTERM), the shells' convention."""
+    return 128 + int(getattr(signal, name)) if name else 130
+
+
+class _Interruption:
+    """SIGINT and SIGTERM while a command runs. A mission or campaign (``graceful``) gets a
+    flag that its simulation checks (``reason()``: the signal's name, or None) and then
+    writes what it has; a second signal, or any signal to another command, raises
+    KeyboardInterrupt at once (atomic writes leave no half-written file)."""
+
+    def __init__(self, graceful: bool):
+        self._graceful, self._signal = graceful, None
+
+    def reason(self) -> str | None:
+        return self._signal
+
+    def _handle(self, signum, frame):
+        first = self._signal is None
+        self._signal = signal.Signals(signum).name
+        if not (first and self._graceful):
+            raise KeyboardInterrupt(self._signal)
+
+    @contextlib.contextmanager
+    def installed(self):
+        if threading.current_thread() is not threading.main_thread():
+            yield self  # signal handlers can only be set from the main thread
+            return
+        previous = {number: signal.getsignal(number) for number in (signal.SIGINT, signal.SIGTERM)}
+        for number in previous:
+            signal.signal(number, self._handle)
+        try:
+            yield self
+        finally:
+            for number, handler in previous.items():
+                signal.signal(number, handler)
+
+
 def main(argv: list[str] | None = None) -> int:
+    """The command line. Bad input: one line "PROG: error: ..." on stderr and exit code 2
+    (argparse's own errors raise SystemExit(2) with the same one line)."""
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = make_parser().parse_args(argv)
-    try:
-        return args.run(args)
-    except ConfigError as error:
-        print(f"aerial-manip: configuration error: {error}", file=sys.stderr)
-        return 2
+    interruption = _Interruption(graceful=args.run in (_cmd_mission, _cmd_campaign))
+    args.stop = interruption.reason
+    status = "failed"
+    with interruption.installed():
+        try:
+            code = args.run(args)
+            status = "interrupted" if interruption.reason() else "completed"
+            return code
+        except ConfigError as error:
+            print(f"{args.prog}: error: {error}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            status = "interrupted"
+            name = interruption.reason() or "SIGINT"
+            out = getattr(args, "out_dir", None)
+            print(f"{args.prog}: interrupted by {name}" + (f"; the files written so far are in {out}" if out else ""),
+                  file=sys.stderr)
+            return _signal_exit_code(name)
+        except OSError as error:  # writing the results (the folder was checked first: a full disk, say)
+            where = f"{error.filename}: " if error.filename else ""
+            print(f"{args.prog}: error: {where}{error.strerror or error}", file=sys.stderr)
+            return 1
+        finally:
+            _close_out_dir(args, argv, status)
+
+
+def _close_out_dir(args: argparse.Namespace, argv: list[str], status: str) -> None:
+    """Lists the run's files in its manifest.json; a folder the run created and left empty
+    (it failed before writing) is removed."""
+    out = getattr(args, "out_dir", None)
+    if out is None or not out.is_dir():
+        return
+    if not any(out.iterdir()):
+        if args.out_dir_created:
+            out.rmdir()
+        return
+    with contextlib.suppress(OSError):  # the run's own error, if it could not write, was reported
+        write_manifest(out, argv=argv, status=status, before=args.out_files_before)
 
 
 if __name__ == "__main__":

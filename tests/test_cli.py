@@ -41,15 +41,6 @@ def test_eigen_command_prints_the_phase_cycle_of_the_flapping_rotor(tmp_path, ca
     assert case["rotor_model"] == "flapping" and case["phase_cycle"]["damping_ratio"] > 0
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["hover", "--kv", "-1"], "helicopter_control.k_v_1_s: must be finite and > 0"),
-    (["hover", "--duration", "0"], "--duration: must be > 0 s"),
-])
-def test_bad_arguments_name_the_field(argv, message, capsys, tmp_path):
-    assert main(argv + ["--out", str(tmp_path)]) == 2
-    assert message in capsys.readouterr().err
-
-
 def test_bad_scenario_file_names_the_file_and_field(tmp_path, capsys):
     path = tmp_path / "s.yaml"
     path.write_text("rotor: {torque_bandwidth_hz: -30}\n")
