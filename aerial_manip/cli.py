@@ -222,10 +222,33 @@ def _scheduler_client(address: str):
         from distributed import Client
     except ImportError:
         raise ConfigError("--scheduler: needs dask.distributed (pip install 'aerial-manip[dask]')") from None
-    try:
-        return Client(address, timeout=f"{SCHEDULER_TIMEOUT_S}s")
-    except (OSError, ValueError) as error:  # TimeoutError is an OSError; ValueError: a bad address
-        raise ConfigError(f"{failure} ({str(error).splitlines()[0] if str(error) else type(error).__name__})") from None
+    # Dask's timeout covers the connect, not the handshake: a server that accepts and then
+    # says nothing would hang the Client for good. So it is made in a daemon thread and
+    # abandoned (closed if it ever comes) after the timeout.
+    box, abandoned = {}, threading.Event()
+
+    def connect():
+        try:
+            client = Client(address, timeout=f"{SCHEDULER_TIMEOUT_S}s")
+        except Exception as error:  # noqa: BLE001 (reported by the caller)
+            box["error"] = error
+            return
+        if abandoned.is_set():
+            client.close()
+        box["client"] = client
+
+    thread = threading.Thread(target=connect, name="scheduler-connect", daemon=True)
+    thread.start()
+    thread.join(SCHEDULER_TIMEOUT_S + 1.0)  # s: Dask's own connect timeout, then a margin
+    if thread.is_alive():
+        abandoned.set()
+        raise ConfigError(f"{failure} (it accepts connections but does not answer as a Dask scheduler)")
+    error = box.get("error")
+    if isinstance(error, (OSError, ValueError)):  # TimeoutError is an OSError; ValueError: a bad address
+        raise ConfigError(f"{failure} ({str(error).splitlines()[0] if str(error) else type(error).__name__})")
+    if error is not None:
+        raise error
+    return box["client"]
 
 
 class _executor_scope:

@@ -6,12 +6,16 @@ checks against the parser that none is left out."""
 
 import argparse
 import json
+import os
 import socket
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import pytest
 
-from aerial_manip.cli import PLANAR_MODELS, SWEEP_CHOICES, main, make_parser
+from aerial_manip.cli import PLANAR_MODELS, SCHEDULER_TIMEOUT_S, SWEEP_CHOICES, main, make_parser
 from aerial_manip.results import MANIFEST_NAME
 
 # Commands by their words on the command line; which of them read a scenario file, write
@@ -38,6 +42,15 @@ def imported():
     import aerial_manip.bench  # noqa: F401
     import aerial_manip.diagrams  # noqa: F401
     import aerial_manip.hover  # noqa: F401
+
+
+@pytest.fixture(scope="module")
+def silent_port():
+    """A port that accepts connections (the kernel's backlog) and never answers."""
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen(8)
+        yield server.getsockname()[1]
 
 
 def _free_port() -> int:
@@ -79,7 +92,7 @@ def files(tmp_path_factory):
 
 def _cases():
     """(command, extra argv, expected text of the one error line); {NAME} is a path of
-    ``files``, {PORT} a port where nothing listens."""
+    ``files``, {PORT} a port where nothing listens, {SILENT} one that never answers."""
     cases = []
     # Every file argument: missing, a folder, unreadable, binary, not UTF-8, not YAML, not a mapping.
     file_errors = [("missing", "no such file"), ("folder", "is a folder"), ("binary", "not a text file"),
@@ -115,6 +128,8 @@ def _cases():
                    "--scheduler: no Dask scheduler answered at tcp://127.0.0.1:{PORT} within 3 s"),
                   (command, ["--scheduler", "tcp://localhost:port"], "--scheduler: expected [tcp://]HOST[:PORT]"),
                   (command, ["--workers", "2", "--scheduler", "tcp://127.0.0.1:{PORT}"], "--workers: runs on this")]
+    cases.append((("campaign",), ["--scheduler", "tcp://127.0.0.1:{SILENT}"],
+                  "--scheduler: no Dask scheduler answered at tcp://127.0.0.1:{SILENT} within 3 s (it accepts"))
     hover, mission, campaign, bench = ("hover",), ("mission",), ("campaign",), ("bench",)
     energy, eigen, sweep, robustness = (("analyze", s) for s in ("energy", "eigen", "sweep", "robustness"))
     cases += [
@@ -213,9 +228,9 @@ def _run(argv, capsys):
 
 
 @pytest.mark.parametrize("command, extra, expected", CASES, ids=[" ".join(c + tuple(e)) for c, e, _ in CASES])
-def test_bad_input_is_one_line_naming_it(command, extra, expected, files, tmp_path, capsys):
+def test_bad_input_is_one_line_naming_it(command, extra, expected, files, silent_port, tmp_path, capsys):
     port = str(_free_port())
-    fill = {**files, "PORT": port}
+    fill = {**files, "PORT": port, "SILENT": str(silent_port)}
     argv = [*command, *(arg.format(**fill) for arg in extra)]
     if "--out" not in extra and "--overwrite=yes" not in extra:
         argv += ["--out", str(tmp_path / "out")]
@@ -228,8 +243,20 @@ def test_bad_input_is_one_line_naming_it(command, extra, expected, files, tmp_pa
     for text in (expected,) if isinstance(expected, str) else expected:
         assert text.format(**fill) in lines[0], (argv, lines[0])
     assert "Traceback" not in err
-    assert elapsed < 5.0, f"{argv}: {elapsed:.1f} s: the case must fail before anything runs"
+    # s: nothing runs; a silent scheduler is given SCHEDULER_TIMEOUT_S + 1 s.
+    limit = 5.0 + (SCHEDULER_TIMEOUT_S + 1.0 if "{SILENT}" in " ".join(extra) else 0.0)
+    assert elapsed < limit, f"{argv}: {elapsed:.1f} s: the case must fail before anything runs"
     assert not (tmp_path / "out").exists(), "a refused run leaves no results folder behind"
+
+
+def test_the_installed_entry_point_gives_the_same_one_line(files, tmp_path):
+    """The module as a program (python -m aerial_manip), not only main()."""
+    result = subprocess.run([sys.executable, "-m", "aerial_manip", "hover", "--config", files["binary"],
+                             "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=120,
+                            env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])})
+    assert result.returncode == 2 and result.stdout == ""
+    assert result.stderr.splitlines() == [f"aerial-manip hover: error: --config {files['binary']}: "
+                                          "not a text file (it holds NUL bytes)"]
 
 
 def _commands_and_options(parser, words=()):
