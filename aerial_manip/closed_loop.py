@@ -21,6 +21,7 @@ from .config import ControllerRates, RotorConfig, Scenario
 from .control.arm import JointHoldController
 from .control.helicopter import AttitudeController, Compensator, HelicopterModel, PositionController, YawController
 from .control.impedance import CartesianImpedanceController, JointTorqueLag
+from .environment import GraspCoupling, PoleJam
 from .plant import AerialManipulator
 from .rotor import rotor_layout
 from .rotor_flapping import rotor_dynamics
@@ -66,6 +67,37 @@ def add_applied_forces(builder: DiagramBuilder, am: AerialManipulator, forces: S
     for i, force in enumerate(forces):
         builder.Connect(force, mux.get_input_port(i))
     builder.Connect(mux.get_output_port(), am.plant.get_applied_spatial_force_input_port())
+
+
+@dataclass
+class EnvironmentSystems:
+    """The pole scene's force systems in a diagram."""
+
+    # PoleJam: the fixing's friction on the pole (to the plant's generalized-force input).
+    jam: object
+    # GraspCoupling: the gripper–pole spring; its ``grasp`` input (0 open … 1 closed) is
+    # left unconnected, its ``spatial_force`` output is for the applied forces.
+    grasp: object
+
+
+def add_pole_environment(builder: DiagramBuilder, am: AerialManipulator, scenario: Scenario) -> EnvironmentSystems:
+    """Adds the jam on the pole's slide (wired to the plant's applied generalized force)
+    and the grasp between the tcp and the pole's grasp point (its ``spatial_force`` for
+    ``add_helicopter``'s ``extra_forces``). Needs ``scenario.scene.enabled``."""
+    plant, add = am.plant, builder.AddNamedSystem
+    if am.scene is None:
+        raise ValueError("scene.enabled: the pole environment needs the pole scene in the plant")
+    jam = add("environment.pole_jam", PoleJam(scenario.scene, plant.num_velocities(), am.pole_slide.velocity_start()))
+    builder.Connect(plant.get_state_output_port(am.scene), jam.GetInputPort("pole_state"))
+    builder.Connect(jam.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port())
+    pole = plant.GetBodyByName("pole", am.scene)
+    grasp_frame = plant.GetFrameByName("grasp_point", am.scene)
+    grasp = add("environment.grasp", GraspCoupling(
+        scenario.scene, int(am.frame_E.body().index()), am.frame_E.GetFixedPoseInBodyFrame().translation(),
+        int(pole.index()), grasp_frame.GetFixedPoseInBodyFrame().translation()))
+    builder.Connect(plant.get_body_poses_output_port(), grasp.GetInputPort("body_poses"))
+    builder.Connect(plant.get_body_spatial_velocities_output_port(), grasp.GetInputPort("body_spatial_velocities"))
+    return EnvironmentSystems(jam=jam, grasp=grasp)
 
 
 def add_helicopter(builder: DiagramBuilder, am: AerialManipulator, scenario: Scenario, *,
@@ -156,25 +188,31 @@ class ArmSystems:
 
 def add_arm_controller(builder: DiagramBuilder, am: AerialManipulator, scenario: Scenario, *,
                        arm_state: OutputPort | None = None, fuselage_state: OutputPort | None = None,
-                       rate_hz: float | None = None) -> ArmSystems:
+                       rate_hz: float | None = None, joint_target: OutputPort | None = None) -> ArmSystems:
     """Adds the arm's controller, wired to the plant's actuation: the joint hold (PD +
     gravity compensation) when ``scenario.coupling`` is "none", else the Cartesian
     impedance controller (its ``ee_target`` input left unconnected), behind the joint
     torque lag when ``impedance.torque_lag_s`` > 0.
 
     ``arm_state`` / ``fuselage_state``: what it reads (default the true states);
-    ``rate_hz``: its output sampled through a zero-order hold (None: continuous).
+    ``rate_hz``: its output sampled through a zero-order hold (None: continuous);
+    ``joint_target``: a ``[q_d; v_d]`` (14) output the joint hold follows instead of
+    holding the initial pose (coupling "none" only).
     """
     plant = am.plant
     arm_state = arm_state if arm_state is not None else plant.get_state_output_port(am.arm)
     fuselage_state = fuselage_state if fuselage_state is not None else plant.get_state_output_port(am.airframe)
     impedance = scenario.coupling != "none"
+    if impedance and joint_target is not None:
+        raise ValueError("add_arm_controller.joint_target: the joint hold's target; coupling modes track ee_target")
     if impedance:
         controller = builder.AddNamedSystem("arm.impedance_controller",
                                             CartesianImpedanceController(scenario, scenario.impedance))
     else:
         controller = builder.AddNamedSystem("arm.hold_controller", JointHoldController(
-            scenario, scenario.initial_arm_pose(), scenario.arm_hold))
+            scenario, scenario.initial_arm_pose(), scenario.arm_hold, joint_target is not None))
+        if joint_target is not None:
+            builder.Connect(joint_target, controller.GetInputPort("arm_target"))
     builder.Connect(arm_state, controller.GetInputPort("arm_state"))
     builder.Connect(fuselage_state, controller.GetInputPort("fuselage_state"))
     torque = add_sample_hold(builder, controller.GetOutputPort("arm_torque"), rate_hz, "arm.zoh.torque")

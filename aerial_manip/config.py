@@ -595,6 +595,35 @@ class DisturbanceConfig:
             check_positive(f"{path}.{name}", getattr(self, name))
 
 
+
+@dataclass
+class ArmSwingConfig:
+    """The arm swinging through its workspace at its rated speed while it is held in
+    joint space (coupling "none"): each joint of ``joints`` follows
+    ``q0 + A (1 − cos(2π (t − t0)/P))/2``, one out-and-back swing of period P from rest
+    at t0, whose peak rate ``A π / P`` is ``speed_fraction`` times the joint's rated
+    speed (the model's velocity limit, models/README.md §2.3: 110–204 °/s), toward the
+    middle of the joint's range. A robustness study's time-domain case (issue 15)."""
+
+    enabled: bool = False
+    # The swinging joints, numbered 1..7: the shoulder, the elbow and the upper arm
+    # move the arm's mass most.
+    joints: list[int] = field(default_factory=lambda: [1, 2, 4])
+    # Peak joint rate as a fraction of its rated speed, 1.
+    speed_fraction: float = 1.0
+    # One swing, s: with P = 2 s joints 1, 2 swing 70°, joint 4 81° at full speed.
+    period_s: float = 2.0
+    # Swing start, s (at rest before: the diagram trims and linearises at t = 0).
+    start_s: float = 0.5
+
+    def validate(self, path: str = "arm_swing") -> None:
+        if len(self.joints) == 0 or len(set(self.joints)) != len(self.joints) or not all(
+                isinstance(j, (int, np.integer)) and not isinstance(j, bool) and 1 <= j <= 7 for j in self.joints):
+            fail(f"{path}.joints", f"expected distinct joint numbers in 1..7, got {self.joints}")
+        check_positive(f"{path}.speed_fraction", self.speed_fraction)
+        check_positive(f"{path}.period_s", self.period_s)
+        check_positive(f"{path}.start_s", self.start_s, allow_zero=True)
+
 # MIL-F-8785C §3.7.2.3 (fig. 11, low altitude): wind speed at 20 ft, W20, per turbulence
 # intensity, kt; σ_w = 0.1 W20. 1 kt = 0.514444 m/s.
 TURBULENCE_W20_KT = {"light": 15.0, "moderate": 30.0, "severe": 45.0}
@@ -718,6 +747,7 @@ class Scenario:
     # yaw axis (8 DoF); dynamic: C only; full: CoG plane + C.
     coupling: str = "none"
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    arm_swing: ArmSwingConfig = field(default_factory=ArmSwingConfig)
     turbulence: TurbulenceConfig = field(default_factory=TurbulenceConfig)
     # Standard gravity, m/s² (ISO 80000-3).
     gravity_m_s2: float = 9.81
@@ -741,9 +771,12 @@ class Scenario:
         self.arm_hold.validate("arm_hold")
         self.impedance.validate("impedance")
         self.disturbance.validate("disturbance")
+        self.arm_swing.validate("arm_swing")
         self.turbulence.validate("turbulence")
         if self.coupling not in COUPLINGS:
             fail("coupling", f"unknown coupling mode {self.coupling!r}; allowed: {', '.join(COUPLINGS)}")
+        if self.arm_swing.enabled and self.coupling != "none":
+            fail("arm_swing.enabled", f"the swing drives the joint hold (coupling none), got coupling {self.coupling!r}")
         check_positive("gravity_m_s2", self.gravity_m_s2, allow_zero=True)
         return self
 

@@ -1,6 +1,7 @@
-"""Time-varying disturbances of the hover: a lateral gust and a swaying end-effector target.
+"""Time-varying disturbances of the hover: a lateral gust, a swaying end-effector target
+and the held arm swinging through its workspace.
 
-Both are zero, with zero rate, until they start, so a diagram that holds them still
+All are zero, with zero rate, until they start, so a diagram that holds them still
 trims and linearises at t = 0.
 """
 
@@ -13,7 +14,7 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from .config import DisturbanceConfig
+from .config import ArmSwingConfig, ConfigError, DisturbanceConfig
 
 
 def raised_cosine(t, start: float, duration: float):
@@ -98,5 +99,61 @@ def EndEffectorTargetMotion_(T):
     return Impl
 
 
+def joint_swing_amplitudes(config: ArmSwingConfig, q0, lower, upper, rated_speed) -> np.ndarray:
+    """Signed swing amplitude per joint (7, rad; 0 for the joints that do not swing):
+    ``|A| = speed_fraction × rated_speed × P / π`` (so the peak rate ``A π / P`` is the
+    fraction of the rated one), toward the middle of the joint's range ``[lower, upper]``
+    (rad); ConfigError if the swing leaves the range."""
+    amplitudes = np.zeros(7)
+    for joint in config.joints:
+        i = joint - 1
+        size = config.speed_fraction * rated_speed[i] * config.period_s / np.pi
+        sign = 1.0 if q0[i] <= 0.5 * (lower[i] + upper[i]) else -1.0
+        if not lower[i] <= q0[i] + sign * size <= upper[i]:
+            raise ConfigError(
+                f"arm_swing.period_s: joint {joint} would swing {np.degrees(size):.0f}° from {q0[i]:.3f} rad, "
+                f"outside its range [{lower[i]:.3f}, {upper[i]:.3f}] rad; shorten the period or the speed_fraction")
+        amplitudes[i] = sign * size
+    return amplitudes
+
+
+@TemplateSystem.define("ArmJointSwing_")
+def ArmJointSwing_(T):
+
+    class Impl(LeafSystem_[T]):
+        """The joint hold's target ``[q_d; v_d]`` (14, rad and rad/s): ``q0`` until
+        ``start_s``, then ``q0 + A (1 − cos φ)/2``, ``v_d = A (π/P) sin φ`` with
+        ``φ = 2π (t − start_s)/P`` for one period P, then ``q0`` again
+        (``joint_swing_amplitudes`` gives A).
+
+        .. pydrake_system::
+
+            name: ArmJointSwing
+            output_ports:
+            - arm_target
+        """
+
+        def _construct(self, config: ArmSwingConfig, q0, amplitudes, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self._config = config
+            self._q0, self._amplitudes = np.asarray(q0, float), np.asarray(amplitudes, float)
+            self.DeclareVectorOutputPort("arm_target", 14, self._calc, prerequisites_of_calc={self.time_ticket()})
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other._config, other._q0, other._amplitudes, converter=converter)
+
+        def _calc(self, context, output):
+            c = self._config
+            t = context.get_time()
+            shape = raised_cosine(t, c.start_s, c.period_s)
+            rate = 0.0 * t
+            if c.start_s <= t <= c.start_s + c.period_s:
+                rate = np.pi / c.period_s * np.sin(2.0 * np.pi * (t - c.start_s) / c.period_s)
+            output.SetFromVector(np.concatenate([self._q0 + self._amplitudes * shape, self._amplitudes * rate]))
+
+    return Impl
+
+
 FuselageGust = FuselageGust_[None]
 EndEffectorTargetMotion = EndEffectorTargetMotion_[None]
+ArmJointSwing = ArmJointSwing_[None]

@@ -11,10 +11,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
-from ..closed_loop import ArmSystems, HelicopterSystems, add_arm_controller, add_helicopter
+from ..closed_loop import ArmSystems, HelicopterSystems, add_arm_controller, add_helicopter, add_pole_environment
 from ..config import RotorConfig, Scenario, coupled
 from ..control.helicopter import HelicopterModel
-from ..disturbances import EndEffectorTargetMotion, FuselageGust
+from ..disturbances import ArmJointSwing, EndEffectorTargetMotion, FuselageGust, joint_swing_amplitudes
 from ..plant import AerialManipulator, add_aerial_manipulator
 from ..sensors.ideal import add_ft_sensor
 from ..turbulence import turbulence_forces
@@ -27,7 +27,8 @@ class HoverDiagram:
     ``systems``: the named systems, by role: ``rotor``, ``position``, ``attitude``,
     ``yaw``, ``compensator`` (with C), ``arm`` (the arm's controller), ``ft_sensor``,
     ``gust`` and ``ee_target_motion`` (disturbed hover), ``wind`` and ``aerodynamic_loads``
-    (turbulence).
+    (turbulence), ``pole_jam`` and ``grasp`` (the pole scene), ``arm_swing`` (the held
+    arm's swing).
     """
 
     diagram: Diagram
@@ -56,7 +57,13 @@ def make_hover_diagram(scenario: Scenario | None = None, *, open_attitude_loop: 
     rotor act (``turbulence.py``; calm until ``turbulence.start_s`` > 0, so the trim is
     the calm one, while the loads' derivatives, the rotor's damping, enter A).
     ``true_rotor``: the rotor the physics runs when it differs from what the controllers
-    know.
+    know. With ``scenario.arm_swing.enabled`` the held arm swings through its
+    workspace (``disturbances.ArmJointSwing``; at rest until it starts). With
+    ``scenario.scene.enabled``, the pole stands in its fixing, held by the jam
+    (``environment.PoleJam``), and the gripper holds it through the grasp spring
+    (``GraspCoupling``) as far as the ``grasp`` input closes it (0 open … 1 closed): a
+    closed grasp at a stuck jam couples the hover to the ground, and both springs and
+    the jam's stuck point enter A.
 
     Exported inputs: ``position_target`` (3, m, in W), ``yaw_target`` (1, rad; not in
     mode kinematic_yaw, where the manipulator commands yaw), ``ee_target`` (12, the
@@ -64,7 +71,9 @@ def make_hover_diagram(scenario: Scenario | None = None, *, open_attitude_loop: 
     ``open_attitude_loop`` ``angular_acceleration_command`` (2, rad/s²). Exported
     outputs: ``fuselage_state`` (12), ``arm_state`` (14), ``ft_wrench`` (6),
     ``rotor_wrench_H`` (6), ``rotor_generated`` (4), ``arm_torque`` (7), ``body_poses``,
-    and in coupling modes ``ee_position_error`` (3, m) and ``cog_distance`` (1, m).
+    in coupling modes ``ee_position_error`` (3, m) and ``cog_distance`` (1, m), and with
+    the scene ``pole_state`` (2: slide m, rate m/s) and ``grasp_force`` (3, N, on the
+    gripper, in W).
     """
     scenario = coupled(scenario if scenario is not None else Scenario())
     builder = DiagramBuilder()
@@ -79,6 +88,13 @@ def make_hover_diagram(scenario: Scenario | None = None, *, open_attitude_loop: 
         gust = builder.AddNamedSystem("disturbance.gust", FuselageGust(int(am.fuselage.index()), disturbance))
         extra_forces.append(gust.GetOutputPort("spatial_force"))
         systems["gust"] = gust
+    if scenario.scene.enabled:
+        environment = add_pole_environment(builder, am, scenario)
+        extra_forces.append(environment.grasp.GetOutputPort("spatial_force"))
+        systems.update(pole_jam=environment.jam, grasp=environment.grasp)
+        builder.ExportInput(environment.grasp.GetInputPort("grasp"), "grasp")
+        builder.ExportOutput(am.plant.get_state_output_port(am.scene), "pole_state")
+        builder.ExportOutput(environment.grasp.GetOutputPort("grasp_force"), "grasp_force")
     turbulence = turbulence_forces(builder, am, scenario, rotor_config=true_rotor)
     helicopter = add_helicopter(builder, am, scenario, ft_wrench=ft.GetOutputPort("wrench"),
                                 extra_forces=extra_forces + turbulence, true_rotor=true_rotor,
@@ -89,7 +105,12 @@ def make_hover_diagram(scenario: Scenario | None = None, *, open_attitude_loop: 
                    yaw=helicopter.yaw)
     if helicopter.compensator is not None:
         systems["compensator"] = helicopter.compensator
-    arm = add_arm_controller(builder, am, scenario)
+    joint_target = None
+    if scenario.arm_swing.enabled:
+        swing = builder.AddNamedSystem("disturbance.arm_swing", _arm_swing(am, scenario))
+        joint_target = swing.GetOutputPort("arm_target")
+        systems["arm_swing"] = swing
+    arm = add_arm_controller(builder, am, scenario, joint_target=joint_target)
     systems["arm"] = arm.controller
     yaw_from_arm = arm.impedance and scenario.impedance.mode == "yaw_axis"
     if arm.impedance:
@@ -113,6 +134,16 @@ def make_hover_diagram(scenario: Scenario | None = None, *, open_attitude_loop: 
                         arm=arm, systems=systems)
 
 
+def _arm_swing(am: AerialManipulator, scenario: Scenario):
+    """The ArmJointSwing of ``scenario.arm_swing`` from the initial pose, at the rated
+    joint speeds (the model's velocity limits) inside the joint ranges."""
+    joints = am.arm_joints
+    limits = [np.array([getattr(j, name)()[0] for j in joints])
+              for name in ("position_lower_limits", "position_upper_limits", "velocity_upper_limits")]
+    q0 = scenario.initial_arm_pose()
+    return ArmJointSwing(scenario.arm_swing, q0, joint_swing_amplitudes(scenario.arm_swing, q0, *limits))
+
+
 def _export(builder, am, helicopter, arm, ft, *, yaw_from_arm: bool, open_attitude_loop: bool) -> None:
     """The hover diagram's exported ports (see make_hover_diagram)."""
     plant = am.plant
@@ -131,10 +162,10 @@ def _export(builder, am, helicopter, arm, ft, *, yaw_from_arm: bool, open_attitu
     builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
 
 
-def hover_context(hover: HoverDiagram, position_W=(0.0, 0.0, 0.0), yaw: float = 0.0):
+def hover_context(hover: HoverDiagram, position_W=(0.0, 0.0, 0.0), yaw: float = 0.0, grasp: float = 0.0):
     """A context at the hover guess: targets fixed, fuselage level at ``position_W``,
     rotor lift = weight, arm at its initial pose (its end-effector target where that
-    pose puts it)."""
+    pose puts it); with the scene, the gripper's closing command ``grasp`` (0…1)."""
     diagram = hover.diagram
     context = diagram.CreateDefaultContext()
     diagram.GetInputPort("position_target").FixValue(context, np.asarray(position_W, float))
@@ -142,6 +173,8 @@ def hover_context(hover: HoverDiagram, position_W=(0.0, 0.0, 0.0), yaw: float = 
         diagram.GetInputPort("yaw_target").FixValue(context, [yaw])
     if diagram.HasInputPort("angular_acceleration_command"):
         diagram.GetInputPort("angular_acceleration_command").FixValue(context, np.zeros(2))
+    if diagram.HasInputPort("grasp"):
+        diagram.GetInputPort("grasp").FixValue(context, [grasp])
     plant = hover.am.plant
     plant_context = plant.GetMyContextFromRoot(context)
     plant.SetPositions(plant_context, hover.am.airframe, np.r_[0.0, 0.0, yaw, position_W])
