@@ -61,6 +61,18 @@ def is_velocity_name(name: str) -> bool:
     return tail in ("wx", "wy", "wz", "vx", "vy", "vz", "w", "v")
 
 
+def without_frozen_states(A: np.ndarray, names: list[str]) -> tuple[np.ndarray, list[str], list[str]]:
+    """(A reduced, its state names, the removed names): A without the states whose row
+    is identically zero, states that do not move near the point (a stuck friction
+    contact's stick point). Each contributes an exact eigenvalue 0 that says nothing
+    about stability: ordered last, A = [[A₁₁, A₁₂], [0, 0]], so
+    det(sI − A) = s^k det(sI − A₁₁), and every other eigenvector is zero on them."""
+    frozen = np.all(A == 0.0, axis=1)
+    keep = ~frozen
+    return (A[np.ix_(keep, keep)], [n for n, k in zip(names, keep) if k],
+            [n for n, f in zip(names, frozen) if f])
+
+
 def modes(A: np.ndarray, names: list[str], *, top: int = 3) -> list[Mode]:
     """Eigen-decomposition of A, slowest first, with frequency, damping and dominant states.
 

@@ -24,6 +24,12 @@ def fuselage_share(mode) -> float:
     return float(fuselage / total) if total > 0 else 0.0
 
 
+def fuselage_ranking(mode) -> list[str]:
+    """The fuselage's configuration states of a mode, largest participation first."""
+    return [k for _, k in sorted(((v, k) for k, v in mode.participation.items() if "fuselage_floating" in k),
+                                 reverse=True)]
+
+
 def phase_cycle_mode(hover_modes, *, min_fuselage_share: float = 0.2):
     """The slowest oscillatory mode of the fuselage in which roll or pitch moves together
     with a horizontal translation: the largest fuselage state is one of them and the
@@ -32,13 +38,27 @@ def phase_cycle_mode(hover_modes, *, min_fuselage_share: float = 0.2):
     for mode in hover_modes:  # slowest (largest real part) first
         if abs(mode.eigenvalue.imag) < 1e-6 or fuselage_share(mode) < min_fuselage_share:
             continue
-        fuselage = sorted(((v, k) for k, v in mode.participation.items() if "fuselage_floating" in k),
-                          reverse=True)
-        top = {k for _, k in fuselage[:3]}
-        if (fuselage and fuselage[0][1] in ANGLE_STATES + TRANSLATION_STATES
+        fuselage = fuselage_ranking(mode)
+        top = set(fuselage[:3])
+        if (fuselage and fuselage[0] in ANGLE_STATES + TRANSLATION_STATES
                 and top & set(ANGLE_STATES) and top & set(TRANSLATION_STATES)):
             return mode
     return None
+
+
+def attitude_modes(hover_modes, *, min_fuselage_share: float = 0.2) -> list:
+    """The modes of the attitude loop: the fuselage carries at least
+    ``min_fuselage_share`` of the mode (as in ``phase_cycle_mode``) and its largest
+    fuselage state is roll or pitch (not a translation, not yaw)."""
+    return [mode for mode in hover_modes if fuselage_share(mode) >= min_fuselage_share
+            and (ranking := fuselage_ranking(mode)) and ranking[0] in ANGLE_STATES]
+
+
+def least_damped_attitude_mode(hover_modes, *, min_fuselage_share: float = 0.2):
+    """The attitude mode (``attitude_modes``) of smallest damping ratio (a real mode
+    counts as ζ = 1, an unstable one as ζ < 0); None if there is none."""
+    candidates = attitude_modes(hover_modes, min_fuselage_share=min_fuselage_share)
+    return min(candidates, key=lambda mode: mode.damping_ratio) if candidates else None
 
 
 def eigen_case(args) -> dict:

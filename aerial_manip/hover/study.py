@@ -12,11 +12,25 @@ import numpy as np
 from ..config import ConfigError, Scenario
 from ..control.nominal import NominalModel
 from ..export import to_svg
-from ..frames import wrap_angle
+from ..frames import body_rates_series, rotations_WH, wrap_angle
 from ..plotting import plot_eigenvalues, plot_hover
 from .diagram import HoverDiagram, hover_context, make_hover_diagram
 from .simulate import HoverRun, simulate_hover
 from .trim import HoverLinearization, Trim, trim_and_linearize
+
+
+def interaction_power(hover: HoverDiagram, fuselage_state, ft_wrench) -> np.ndarray:
+    """The power the arm delivers to the fuselage through the F/T sensor, W, per row of
+    a run's logs (``fuselage_state`` (N, 12), ``ft_wrench`` (N, 6)): the sensor's wrench
+    [T; F] (the arm's action on the fuselage at m, in m) times the fuselage's twist at m,
+    ``P = T·ω + F·(v_Ho + ω × p_HoM)``; positive when energy flows from the arm into the
+    helicopter. Its integral is the 3-D form of the paper's H (eq. 7, ∫ F_int v dt)."""
+    states, wrench = np.asarray(fuselage_state, float), np.asarray(ft_wrench, float)
+    R_Hm = np.reshape(hover.model.R_Hm, (3, 3))
+    w_H = body_rates_series(states)
+    v_H = np.einsum("nji,nj->ni", rotations_WH(states[:, 0:3]), states[:, 9:12])
+    v_m_H = v_H + np.cross(w_H, np.asarray(hover.model.p_Hm_H))
+    return np.einsum("ni,ni->n", wrench[:, :3] @ R_Hm.T, w_H) + np.einsum("ni,ni->n", wrench[:, 3:] @ R_Hm.T, v_m_H)
 
 
 def roll_step_response(hover: HoverDiagram, trim: Trim, *, step_rad_s2: float = 1.0,
