@@ -260,22 +260,31 @@ def _cmd_analyze_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parse_list(text: str, name: str, kind=float) -> list:
+    """A comma-separated option as a list of ``kind``; ConfigError naming the option."""
+    try:
+        return [kind(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ConfigError(f"{name}: expected comma-separated {kind.__name__} values, got {text!r}") from None
+
+
 def _cmd_analyze_robustness(args: argparse.Namespace) -> int:
-    from .analysis.robustness import RobustnessConfig, robustness_study
+    from .analysis.robustness import (RobustnessConfig, format_first_failures, format_robustness_table,
+                                      robustness_study)
     from .plotting import plot_robustness
     scenario = _scenario_from_args(args)
     out = Path(args.out) if args.out else _default_out("robustness")
-    config = RobustnessConfig(levels=[float(v) for v in args.levels.split(",")], samples=args.samples,
-                              seed=args.seed, airframe=scenario.airframe.name)
+    config = RobustnessConfig(levels=_parse_list(args.levels, "--levels"), samples=args.samples, seed=args.seed,
+                              airframe=scenario.airframe.name, variants=_parse_list(args.variants, "--variants", str),
+                              cases=_parse_list(args.cases, "--cases", str),
+                              damping_threshold=args.damping_threshold).validate()
     with _executor_scope(args) as executor:
         summary = robustness_study(config, scenario, executor=executor)
     out.mkdir(parents=True, exist_ok=True)
     plot_robustness(summary, out / "robustness.png")
     _write_json(out, summary)
-    for variant, levels in summary["variants"].items():
-        for level, case in levels.items():
-            print(f"{variant:9s} ±{float(level) * 100:4.1f} %: fraction stable {case['fraction_stable']:.2f}, "
-                  f"worst max Re λ {case['worst_max_real_part']:+.4f} 1/s ({len(case['samples'])} samples)")
+    print(format_robustness_table(summary))
+    print(format_first_failures(summary))
     print(f"results in {out}")
     return 0
 
@@ -421,10 +430,16 @@ def _add_analyze_commands(commands) -> None:
                        default=[0.2, 8.0, 200])
     sweep.add_argument("--airframe", choices=AIRFRAMES)
     sweep.add_argument("--decoupling", choices=DECOUPLINGS)
-    robustness = study_parser("robustness", "Monte-Carlo: D̃ alone vs D with C under parameter variation",
+    robustness = study_parser("robustness", "model error: D, D̃ and D + C, free, holding the pole, arm swing",
                               _cmd_analyze_robustness)
-    robustness.add_argument("--samples", type=int, default=20)
-    robustness.add_argument("--levels", default="0.05,0.10", help="relative variations, comma-separated")
+    robustness.add_argument("--samples", type=int, default=20, help="samples per variant and level")
+    robustness.add_argument("--levels", default="0,0.05,0.10,0.15,0.20",
+                            help="relative errors of the fuselage's and arm's inertial parameters, comma-separated")
+    robustness.add_argument("--variants", default="D,D_tilde,D_with_C", help="orientation controllers, comma-separated")
+    robustness.add_argument("--cases", default="free,pole,swing",
+                            help="free hover (a), holding the jammed pole (b), arm swing at rated speed (c)")
+    robustness.add_argument("--damping-threshold", type=float, default=0.3,
+                            help="attitude damping ratio below which a sample counts as too lightly damped")
     robustness.add_argument("--seed", type=int, default=1)
     robustness.add_argument("--airframe", choices=AIRFRAMES)
 

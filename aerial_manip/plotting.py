@@ -98,20 +98,26 @@ def plot_root_locus(values, eigenvalue_sets, out: Path, parameter: str) -> Path:
 
 
 def plot_robustness(summary: dict, out: Path) -> Path:
-    """Worst max real eigenvalue per sample, per variant and variation level."""
-    fig = Figure(figsize=(7, 4))
-    ax = fig.subplots()
-    for i, (variant, levels) in enumerate(summary["variants"].items()):
-        for j, (level, case) in enumerate(levels.items()):
-            values = [s["max_real_part"] for s in case["samples"]]
-            x = np.full(len(values), j + 0.15 * (i - 0.5))
-            ax.scatter(x, values, s=12, color=f"C{i}", label=variant if j == 0 else None)
-    ax.set_xticks(range(len(next(iter(summary["variants"].values())))),
-                  [f"±{float(k) * 100:g} %" for k in next(iter(summary["variants"].values()))])
-    ax.axhline(0.0, color="k", lw=0.8)
-    ax.set(xlabel="parameter variation", ylabel="max Re λ (1/s)",
-           title="Monte-Carlo: hover stability of perturbed helicopters")
-    ax.legend(), ax.grid(True, alpha=0.3)
+    """Per case, every sample's attitude damping ratio (free, pole) or peak attitude
+    error (swing) per variant and error level, with the damping threshold."""
+    cases = summary["cases"]
+    fig = Figure(figsize=(4.5 * len(cases), 4))
+    axes = np.atleast_1d(fig.subplots(1, len(cases)))
+    levels = [f"{level:g}" for level in summary["levels"]]
+    titles = dict(free="(a) free hover", pole="(b) holding the jammed pole", swing="(c) arm swing")
+    for ax, case in zip(axes, cases):
+        key = "peak_attitude_error_deg" if case == "swing" else "attitude_damping"
+        for i, (variant, per_case) in enumerate(summary["variants"].items()):
+            for j, level in enumerate(levels):
+                values = [s[key] for s in per_case[case][level]["samples"] if s[key] is not None]
+                ax.scatter(np.full(len(values), j + 0.2 * (i - 1)), values, s=10, color=f"C{i}",
+                           label=variant if j == 0 else None)
+        if case != "swing":
+            ax.axhline(summary["damping_threshold"], color="k", lw=0.8, ls="--", label="threshold")
+        ax.set_xticks(range(len(levels)), [f"±{float(level) * 100:g} %" for level in levels])
+        ax.set(xlabel="parameter error", title=titles[case],
+               ylabel="peak attitude error (°)" if case == "swing" else "least-damped attitude mode ζ")
+        ax.legend(fontsize=8), ax.grid(True, alpha=0.3)
     return _save(fig, Path(out))
 
 
