@@ -105,7 +105,8 @@ def test_analyze_commands_write_summaries(tmp_path):
         "energy": ["analyze", "energy", "--duration", "4", "--kv-multiples", "0.5,2"],
         "eigen": ["analyze", "eigen", "--airframe", "main_tail", "--coupling", "none"],
         "sweep": ["analyze", "sweep", "--parameter", "k_v", "--range", "0.5", "3", "5"],
-        "robustness": ["analyze", "robustness", "--samples", "1", "--levels", "0.05"],
+        "robustness": ["analyze", "robustness", "--samples", "1", "--levels", "0.05", "--variants", "D_with_C",
+                       "--cases", "pole,swing"],
     }
     for name, argv in runs.items():
         out = tmp_path / name
@@ -117,9 +118,17 @@ def test_analyze_commands_write_summaries(tmp_path):
     sweep = json.loads((tmp_path / "sweep" / "summary.json").read_text())
     assert len(sweep["values"]) == len(sweep["max_real_part"]) == 5
     robustness = json.loads((tmp_path / "robustness" / "summary.json").read_text())
-    for variant in ("D_tilde", "D_with_C"):
-        case = robustness["variants"][variant]["0.05"]
-        assert {"fraction_stable", "worst_max_real_part", "samples"} <= set(case)
+    assert list(robustness["variants"]) == ["D_with_C"] and robustness["cases"] == ["pole", "swing"]
+    pole, swing = (robustness["variants"]["D_with_C"][case]["0.05"] for case in ("pole", "swing"))
+    assert {"stable", "above_threshold", "median_attitude_damping", "samples"} <= set(pole)
+    assert pole["samples"][0]["num_states"] == 34 and pole["samples"][0]["trimmed"]
+    assert {"not_diverged", "median_peak_attitude_error_deg", "median_energy_peak_J"} <= set(swing)
+    run = swing["samples"][0]
+    # The joint hold follows the rated-speed swing (its peak rate within 20 % of the rated one),
+    # and the helicopter feels it: a visible tilt held to a few degrees, energy through the sensor.
+    assert run["trimmed"] and not run["diverged"] and 0.9 < run["peak_joint_speed_fraction"] < 1.2
+    assert 0.2 < run["peak_attitude_error_deg"] < 5.0 and run["energy_peak_J"] > 1.0
+    assert (tmp_path / "robustness" / "robustness.png").is_file()
     eigen = json.loads((tmp_path / "eigen" / "summary.json").read_text())
     assert eigen["cases"][0]["max_real_part"] < 0
 
@@ -127,8 +136,16 @@ def test_analyze_commands_write_summaries(tmp_path):
 def test_analyze_rejects_bad_input(capsys, tmp_path):
     assert main(["analyze", "sweep", "--range", "3", "1", "5", "--out", str(tmp_path)]) == 2
     assert "--range" in capsys.readouterr().err
-    assert main(["analyze", "robustness", "--levels", "0.9", "--out", str(tmp_path)]) == 2
-    assert "robustness.levels" in capsys.readouterr().err
+    for argv, message in ((["--levels", "0.9"], "robustness.levels: each level must be in [0, 0.5), got 0.9"),
+                          (["--levels", "0,five"], "--levels: expected comma-separated float values, got '0,five'"),
+                          (["--variants", "D,E"], "robustness.variants: unknown variant 'E'"),
+                          (["--cases", "free,storm"], "robustness.cases: unknown case 'storm'"),
+                          (["--damping-threshold", "0"], "robustness.damping_threshold: must be in (0, 1), got 0.0"),
+                          (["--samples", "0"], "robustness.samples: must be an integer >= 1, got 0")):
+        assert main(["analyze", "robustness", *argv, "--out", str(tmp_path)]) == 2, argv
+        err = capsys.readouterr().err
+        assert err.startswith("aerial-manip: configuration error: ") and message in err, err
+        assert len(err.strip().splitlines()) == 1
 
 
 def test_bench_quick_writes_every_key(tmp_path):

@@ -27,5 +27,5 @@ def test_sweep_on_dask_equals_serial(dask_executor):
 
 
 def test_robustness_on_dask_equals_serial(dask_executor):
-    config = RobustnessConfig(samples=1, levels=[0.05], seed=11)
+    config = RobustnessConfig(samples=1, levels=[0.05], seed=11, variants=["D_tilde", "D_with_C"], cases=["free"])
     assert robustness_study(config, executor=dask_executor) == robustness_study(config)

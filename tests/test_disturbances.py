@@ -93,3 +93,45 @@ def test_target_motion_rate_is_the_derivative_of_its_position():
     for t in (0.7, 2.3, 5.9):
         rate = (_target(motion, t + h, base)[1] - _target(motion, t - h, base)[1]) / (2 * h)
         assert _target(motion, t, base)[7] == pytest.approx(rate, rel=1e-7, abs=1e-12)
+
+
+# The LWR's rated speeds (models/README.md §2.3), rad/s, and the main–tail arm pose, rad.
+RATED = np.radians([110.0, 110.0, 128.0, 128.0, 204.0, 184.0, 184.0])
+LIMIT = np.radians([170.0, 120.0, 170.0, 120.0, 170.0, 120.0, 170.0])
+Q0 = np.array([0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0])
+
+
+def _swing_target(system, t):
+    context = system.CreateDefaultContext()
+    context.SetTime(t)
+    return system.GetOutputPort("arm_target").Eval(context)
+
+
+def test_arm_swing_reaches_the_rated_speed_toward_the_middle_of_each_range_and_returns():
+    from aerial_manip.config import ArmSwingConfig
+    from aerial_manip.disturbances import ArmJointSwing, joint_swing_amplitudes
+    config = ArmSwingConfig(enabled=True, joints=[1, 2, 4], speed_fraction=1.0, period_s=2.0, start_s=0.5)
+    amplitudes = joint_swing_amplitudes(config, Q0, -LIMIT, LIMIT, RATED)
+    # |A| = v P / π; joint 1 at 0 swings up, joint 2 (0.6) down, joint 4 (−1.2) up.
+    expected = np.zeros(7)
+    expected[[0, 1, 3]] = np.array([1.0, -1.0, 1.0]) * RATED[[0, 1, 3]] * 2.0 / np.pi
+    np.testing.assert_allclose(amplitudes, expected, rtol=1e-14, atol=0)
+    swing = ArmJointSwing(config, Q0, amplitudes)
+    assert swing.num_input_ports() == 0 and swing.ToAutoDiffXd() is not None
+    np.testing.assert_allclose(_swing_target(swing, 0.4), np.r_[Q0, np.zeros(7)], rtol=0, atol=1e-15)
+    quarter = _swing_target(swing, 0.5 + 0.5)  # a quarter period in: the peak rate, half the amplitude
+    np.testing.assert_allclose(quarter[7:], expected * np.pi / 2.0, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(np.abs(quarter[7:])[[0, 1, 3]], RATED[[0, 1, 3]], rtol=1e-12)
+    np.testing.assert_allclose(quarter[:7], Q0 + 0.5 * expected, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(_swing_target(swing, 1.5)[:7], Q0 + expected, rtol=1e-12, atol=1e-15)  # turn
+    np.testing.assert_allclose(_swing_target(swing, 2.6), np.r_[Q0, np.zeros(7)], rtol=0, atol=1e-15)
+
+
+def test_arm_swing_outside_a_joint_range_is_refused():
+    from aerial_manip.config import ArmSwingConfig, ConfigError
+    from aerial_manip.disturbances import joint_swing_amplitudes
+    # Joint 4 from −1.2 rad toward 0 at 128 °/s over 6 s would swing 4.27 rad, past +2.09.
+    with pytest.raises(ConfigError, match=r"arm_swing.period_s: joint 4 would swing 244°"):
+        joint_swing_amplitudes(ArmSwingConfig(joints=[4], period_s=6.0), Q0, -LIMIT, LIMIT, RATED)
+    with pytest.raises(ConfigError, match=r"arm_swing.joints: expected distinct joint numbers in 1..7"):
+        ArmSwingConfig(joints=[0, 2]).validate()

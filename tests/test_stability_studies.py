@@ -5,7 +5,6 @@ import pytest
 
 from aerial_manip.analysis.eigen import eigen_case, to_control_ss
 from aerial_manip.analysis.parallel import make_executor
-from aerial_manip.analysis.robustness import RobustnessConfig, robustness_study
 from aerial_manip.analysis.sweeps import hover_eigenvalues, kv_eigenvalues, sweep, with_parameter
 from aerial_manip.config import ConfigError, Scenario
 from aerial_manip.hover import linearize_hover, make_hover_diagram, modes, trim_hover
@@ -48,36 +47,6 @@ def test_sweep_rejects_unknown_and_bad_values():
         sweep(Scenario(), "k_z", [1.0])
     with pytest.raises(ConfigError, match=r"helicopter_control\.k_u_1_s: must be finite and > 0"):
         sweep(Scenario(), "k_u", [10.0, -1.0])
-
-
-def test_robustness_study_is_reproducible_and_measures_the_perturbed_hover():
-    config = RobustnessConfig(samples=2, levels=[0.0, 0.05], seed=3)
-    first = robustness_study(config)
-    assert first == robustness_study(config)
-    for variant, settings in (("D_tilde", dict(decoupling="D_tilde", compensator=False)),
-                              ("D_with_C", dict(decoupling="D", compensator=True))):
-        scenario = Scenario()
-        for key, value in settings.items():
-            setattr(scenario.helicopter_control, key, value)
-        nominal = float(hover_eigenvalues(scenario).real.max())
-        unperturbed, perturbed = first["variants"][variant]["0"], first["variants"][variant]["0.05"]
-        # No variation: every sample is the nominal hover (its slowest mode, the position
-        # loop at about −0.7 1/s).
-        for sample in unperturbed["samples"]:
-            assert sample["max_real_part"] == pytest.approx(nominal, abs=1e-7)
-        assert -0.75 < nominal < -0.65
-        # ±5 %: every sample stays stable, and the slowest mode moves by a few per cent
-        # with the mass and inertia errors, not by its whole margin.
-        assert perturbed["fraction_stable"] == 1.0 and len(perturbed["samples"]) == 2
-        assert abs(perturbed["worst_max_real_part"] - nominal) < 0.05
-        assert perturbed["worst_max_real_part"] != pytest.approx(nominal, abs=1e-6)
-
-
-def test_robustness_config_is_validated():
-    with pytest.raises(ConfigError, match="robustness.levels"):
-        robustness_study(RobustnessConfig(levels=[0.7]))
-    with pytest.raises(ConfigError, match="robustness.variants: unknown variant 'magic'"):
-        robustness_study(RobustnessConfig(variants=["magic"]))
 
 
 def test_linearisation_matches_finite_differences_and_exports_to_control():
@@ -141,13 +110,6 @@ def test_arm_configuration_sweep_and_stability_map(tmp_path):
     grid = stability_map(scenario, "k_u", [10.0, 30.0], "k_q", [3.0, 6.0])
     assert np.asarray(grid["max_real_part"]).shape == (2, 2)
     assert plot_stability_map(grid, tmp_path / "map.png").is_file()
-
-
-def test_robustness_serial_equals_process_pool():
-    config = RobustnessConfig(samples=1, levels=[0.1], seed=5)
-    with make_executor("process", max_workers=2) as executor:
-        pooled = robustness_study(config, executor=executor)
-    assert pooled == robustness_study(config)
 
 
 def test_state_jacobian_equals_drake_linearize():

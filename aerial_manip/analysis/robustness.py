@@ -49,7 +49,7 @@ import numpy as np
 from pydrake.multibody.tree import RotationalInertia, SpatialInertia
 
 from ..config import ConfigError, Scenario
-from ..hover import (TRIM_TOLERANCE, hover_context, interaction_power, linearize_hover, make_hover_diagram,
+from ..hover import (interaction_power, linearize_hover, make_hover_diagram,
                      simulate_hover, trim_hover)
 from ..modes import modes, without_frozen_states
 from .eigen import least_damped_attitude_mode
@@ -204,16 +204,6 @@ def _linear_measures(hover, trim, damping_threshold: float) -> dict:
                    attitude_eigenvalue=[attitude.eigenvalue.real, attitude.eigenvalue.imag],
                    above_threshold=bool(stable and attitude.damping_ratio >= damping_threshold))
     return out
-
-
-def _variant_scenario(scenario: Scenario, variant: str, *, scene: bool = False, swing: bool = False) -> Scenario:
-    result = copy.deepcopy(scenario)
-    for key, value in VARIANTS[variant].items():
-        setattr(result.helicopter_control, key, value)
-    result.coupling = "none"
-    result.scene.enabled = scene
-    result.arm_swing.enabled = swing
-    return result.validate()
 
 
 def _perturbed_trim(hover, errors):

@@ -1,0 +1,154 @@
+"""The model-error study of D, D̃ and D + C (paper sec. IV): the free hover (a), the hover
+holding the jammed pole (b) and the arm swing (c)."""
+
+import numpy as np
+import pytest
+
+from aerial_manip.analysis.eigen import least_damped_attitude_mode
+from aerial_manip.analysis.parallel import make_executor
+from aerial_manip.analysis.robustness import (VARIANTS, RobustnessConfig, case_hover, draw_errors,
+                                              format_robustness_table, grasp_the_pole, robustness_study,
+                                              wilson_interval)
+from aerial_manip.config import ConfigError, Scenario
+from aerial_manip.hover import (TRIM_TOLERANCE, hover_context, interaction_power, linearize_hover,
+                                trim_and_linearize, trim_hover)
+from aerial_manip.modes import without_frozen_states
+
+
+@pytest.fixture(scope="module")
+def study():
+    """One sample per variant at 0 and ±20 %, free and holding the pole (~20 s here)."""
+    return robustness_study(RobustnessConfig(samples=1, levels=[0.0, 0.2], cases=["free", "pole"], seed=3))
+
+
+def _matched(expected, actual, rtol):
+    """Every eigenvalue of ``expected`` has one of ``actual`` within rtol·max(1, |λ|)."""
+    return all(np.min(np.abs(actual - lam)) <= rtol * max(1.0, abs(lam)) for lam in expected)
+
+
+def test_zero_error_gives_each_variants_nominal_attitude_damping(study):
+    for variant in VARIANTS:
+        nominal = trim_and_linearize(case_hover(Scenario(), variant, "free"))
+        sample = study["variants"][variant]["free"]["0"]["samples"][0]
+        # Level 0 rewrites the default inertias: the nominal design's mode to round-off.
+        assert sample["attitude_damping"] == pytest.approx(
+            least_damped_attitude_mode(nominal.modes).damping_ratio, abs=1e-9), variant
+        assert sample["max_real_part"] == pytest.approx(nominal.max_real_part, abs=1e-9), variant
+        # ±20 % reaches the plant: the slowest (position) mode moves with the mass error.
+        perturbed = study["variants"][variant]["free"]["0.2"]["samples"][0]
+        assert abs(perturbed["max_real_part"] - sample["max_real_part"]) > 1e-3, variant
+    # Every variant meets the same perturbed helicopter (the seed depends on level and index only).
+    seeds = {v: study["variants"][v]["pole"]["0.2"]["samples"][0]["seed"] for v in VARIANTS}
+    assert len(set(seeds.values())) == 1
+
+
+def test_holding_the_pole_adds_its_states_and_couples_the_hover_to_the_ground():
+    scenario = Scenario()
+    free = trim_and_linearize(case_hover(scenario, "D_with_C", "free"))
+    hover = case_hover(scenario, "D_with_C", "pole")
+    plant, am = hover.am.plant, hover.am
+    open_trim = trim_hover(hover)
+    assert open_trim.converged
+    # Grasp open: the stuck jam carries the pole's weight.
+    jam = hover.systems["pole_jam"]
+    friction = jam.GetOutputPort("friction_force").Eval(jam.GetMyContextFromRoot(open_trim.context))[0]
+    pole = plant.GetBodyByName("pole", am.scene).default_mass()
+    assert friction == pytest.approx(pole * scenario.gravity_m_s2, rel=1e-9)
+    linear, names = linearize_hover(hover, open_trim)
+    A_open, kept, frozen = without_frozen_states(linear.A(), names)
+    # Slide position and rate, and the jam's stick point and loosening (frozen while stuck).
+    assert len(names) == len(free.state_names) + 4
+    assert frozen == ["environment.pole_jam:x0", "environment.pole_jam:x1"]
+    # Open, the pole is decoupled: the free hover's eigenvalues plus the pole on the jam's
+    # spring-damper, m s² + c s + k = 0.
+    c, k = scenario.scene.jam_damping_N_s_m, scenario.scene.jam_stiffness_N_m
+    pole_roots = np.roots([pole, c, k])
+    open_eigenvalues = np.linalg.eigvals(A_open)
+    assert len(open_eigenvalues) == len(free.eigenvalues) + 2
+    assert _matched(np.r_[free.eigenvalues, pole_roots], open_eigenvalues, rtol=1e-6)
+
+    # Closed on the pole, the tcp on its grasp point: still an equilibrium, with no force.
+    held = grasp_the_pole(hover, open_trim)
+    plant_context = plant.GetMyContextFromRoot(held)
+    np.testing.assert_allclose(am.frame_E.CalcPoseInWorld(plant_context).translation(),
+                               plant.GetFrameByName("grasp_point", am.scene).CalcPoseInWorld(
+                                   plant_context).translation(), rtol=0, atol=1e-12)
+    assert np.abs(hover.diagram.EvalTimeDerivatives(held).CopyToVector()).max() <= TRIM_TOLERANCE
+    np.testing.assert_allclose(hover.diagram.GetOutputPort("grasp_force").Eval(held), np.zeros(3), atol=1e-6)
+    trim = trim_hover(hover, held)
+    linear, names = linearize_hover(hover, trim)
+    A_held, _, frozen = without_frozen_states(linear.A(), names)
+    assert frozen == ["environment.pole_jam:x0", "environment.pole_jam:x1"]
+    held_eigenvalues = np.linalg.eigvals(A_held)
+    # The grasp spring ties the helicopter to the ground: the free hover's slowest mode
+    # (the height loop s² + k_v s + k_p) is gone, every slow eigenvalue has moved.
+    slow_free = free.eigenvalues[np.abs(free.eigenvalues) < 3.0]
+    assert len(slow_free) == 6
+    assert all(np.min(np.abs(held_eigenvalues - lam)) > 0.05 for lam in slow_free)
+    assert held_eigenvalues.real.max() < 0.0
+
+
+def test_study_is_deterministic_for_a_seed_and_the_same_on_a_process_pool():
+    config = RobustnessConfig(samples=1, levels=[0.1], seed=5, variants=["D_tilde"], cases=["free"])
+    with make_executor("process", max_workers=2) as executor:
+        pooled = robustness_study(config, executor=executor)
+    serial = robustness_study(config)
+    assert pooled == serial
+    am = case_hover(Scenario(), "D", "free").am
+    first = draw_errors(am, np.random.default_rng(7), 0.15)
+    assert first == draw_errors(am, np.random.default_rng(7), 0.15)
+    assert first != draw_errors(am, np.random.default_rng(8), 0.15)
+    factors = np.array(list(first.values()))
+    assert factors.shape == (len(first), 3) and np.all(np.abs(factors - 1.0) <= 0.15)
+    assert "fuselage" in first and "lwr_link_4" in first and "pole" not in first
+
+
+def test_interaction_power_is_the_sensor_wrench_times_the_fuselage_twist_at_m():
+    hover = case_hover(Scenario(), "D", "free")
+    context = hover_context(hover)
+    plant = hover.am.plant
+    plant_context = plant.GetMyContextFromRoot(context)
+    plant.SetPositions(plant_context, hover.am.airframe, [0.1, -0.2, 0.3, 1.0, 2.0, 3.0])
+    plant.SetVelocities(plant_context, np.random.default_rng(0).normal(size=plant.num_velocities()))
+    wrench = hover.diagram.GetOutputPort("ft_wrench").Eval(context)
+    power = interaction_power(hover, hover.fuselage_state(context)[None, :], wrench[None, :])[0]
+    # Drake's own frame kinematics: the wrench (in m) rotated to W, times V_Wm.
+    R_Wm = hover.am.frame_m.CalcPoseInWorld(plant_context).rotation().matrix()
+    V_Wm = hover.am.frame_m.CalcSpatialVelocityInWorld(plant_context)
+    expected = (R_Wm @ wrench[:3]) @ V_Wm.rotational() + (R_Wm @ wrench[3:]) @ V_Wm.translational()
+    assert abs(expected) > 1.0
+    assert power == pytest.approx(expected, rel=1e-12, abs=1e-9)
+
+
+@pytest.mark.parametrize("k, n, expected", [
+    # By hand, z = 1.959964: k = 0 gives [0, z²/(n + z²)]; k = n/2 is symmetric about 1/2.
+    (0, 20, (0.0, 0.161125)), (20, 20, (0.838875, 1.0)), (10, 20, (0.299298, 0.700702)), (1, 1, (0.206549, 1.0)),
+])
+def test_wilson_interval(k, n, expected):
+    np.testing.assert_allclose(wilson_interval(k, n), expected, rtol=0, atol=2e-6)
+
+
+@pytest.mark.parametrize("config, message", [
+    (RobustnessConfig(levels=[0.7]), r"robustness.levels: each level must be in \[0, 0.5\), got 0.7"),
+    (RobustnessConfig(levels=[]), "robustness.levels: give at least one"),
+    (RobustnessConfig(variants=["D_tilde_with_C"]), "robustness.variants: unknown variant 'D_tilde_with_C'"),
+    (RobustnessConfig(cases=["hover"]), "robustness.cases: unknown case 'hover'; allowed: free, pole, swing"),
+    (RobustnessConfig(samples=0), "robustness.samples: must be an integer >= 1, got 0"),
+    (RobustnessConfig(damping_threshold=1.5), r"robustness.damping_threshold: must be in \(0, 1\)"),
+])
+def test_robustness_config_is_validated(config, message):
+    with pytest.raises(ConfigError, match=message):
+        robustness_study(config)
+
+
+def test_arm_swing_needs_the_joint_hold():
+    scenario = Scenario(coupling="independent")
+    scenario.arm_swing.enabled = True
+    with pytest.raises(ConfigError, match="arm_swing.enabled: the swing drives the joint hold"):
+        scenario.validate()
+
+
+def test_table_lists_every_variant_and_level(study):
+    table = format_robustness_table(study).splitlines()
+    assert len(table) == 2 + len(VARIANTS) * 2
+    assert table[2].startswith("| D | ±0 % | 1/1 [0.21, 1.00] |")
