@@ -32,11 +32,18 @@ helicopters and the variants compare sample by sample.
   delivers to the helicopter through the F/T sensor (``hover.interaction_power``,
   H(t) = ∫ P dt, the 3-D form of the paper's eq. (7); ``energy_peak_J`` = max |H|).
 
+**Trim.** Newton from the nominal trim; where it misses the perturbed equilibrium (no
+integral action: a mass error moves it, +18 % fuselage mass sags D̃'s hover by 1.47 m),
+from where the closed loop is after ``trim_settle_s`` (``settled_before_trim``).
+
 **Measures.** ``stable``: the trim converged (max |ẋ| ≤ ``TRIM_TOLERANCE``) and every
 eigenvalue has Re λ < 0. ``attitude_damping``: ζ of the least-damped attitude mode
 (``eigen.least_damped_attitude_mode``: the fuselage carries ≥ 20 % of the mode and its
 largest fuselage state is roll or pitch); ``above_threshold``: stable and ζ ≥
-``damping_threshold``. Fractions come with Wilson 95 % score intervals.
+``damping_threshold``; ``min_damping``: the smallest ζ of any mode (holding the pole,
+a pitch–x mode near 1 Hz whose largest state is x or pitch depending on the error, so
+that it counts as an attitude mode in some samples only). Fractions come with Wilson
+95 % score intervals.
 """
 
 from __future__ import annotations
@@ -47,10 +54,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.multibody.tree import RotationalInertia, SpatialInertia
+from pydrake.systems.analysis import Simulator
 
 from ..config import ConfigError, Scenario
-from ..hover import (interaction_power, linearize_hover, make_hover_diagram,
-                     simulate_hover, trim_hover)
+from ..hover import interaction_power, linearize_hover, make_hover_diagram, simulate_hover, trim_hover
 from ..modes import modes, without_frozen_states
 from .eigen import least_damped_attitude_mode
 from .parallel import map_ordered
@@ -90,6 +97,10 @@ class RobustnessConfig:
     swing_accuracy: float = 1e-3
     # Swing case: log period, s (the power is integrated on this grid, trapezoidal).
     swing_log_period_s: float = 0.005
+    # When Newton's method misses the perturbed trim from the nominal one, the closed loop
+    # runs this long toward it before Newton again, s. Without integral action a +18 %
+    # fuselage mass sags D̃'s hover by 1.47 m; after 25 s max |ẋ| is 2e-5 (measured).
+    trim_settle_s: float = 25.0
 
     def validate(self) -> "RobustnessConfig":
         for name in self.variants:
@@ -113,7 +124,7 @@ class RobustnessConfig:
             raise ConfigError(f"robustness.samples: must be an integer >= 1, got {self.samples}")
         if not (math.isfinite(self.damping_threshold) and 0.0 < self.damping_threshold < 1.0):
             raise ConfigError(f"robustness.damping_threshold: must be in (0, 1), got {self.damping_threshold}")
-        for name in ("swing_settle_s", "swing_accuracy", "swing_log_period_s"):
+        for name in ("swing_settle_s", "swing_accuracy", "swing_log_period_s", "trim_settle_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ConfigError(f"robustness.{name}: must be finite and > 0, got {value}")
@@ -206,31 +217,45 @@ def _linear_measures(hover, trim, damping_threshold: float) -> dict:
     return out
 
 
-def _perturbed_trim(hover, errors):
-    """The trim of ``hover`` with the true plant's ``errors``, from the nominal trim."""
+def _perturbed_trim(hover, errors, config):
+    """(the trim of ``hover`` with the true plant's ``errors``, whether it needed the
+    settling run): Newton from the nominal trim; if that fails, from where the closed loop
+    is after ``config.trim_settle_s`` (a loop that is not stable there does not trim)."""
     context = trim_hover(hover).context
     apply_errors(hover, context, errors)
-    return trim_hover(hover, context)
+    trim = trim_hover(hover, context)
+    if trim.converged:
+        return trim, False
+    simulator = Simulator(hover.diagram, context.Clone())
+    simulator.get_mutable_integrator().set_target_accuracy(1e-5)
+    try:
+        simulator.AdvanceTo(config.trim_settle_s)
+    except RuntimeError:  # the integrator gave up: the loop left the hover
+        return trim, True
+    settled = simulator.get_context().Clone()
+    settled.SetTime(0.0)  # the swing's clock restarts; the trim is at rest before it
+    return trim_hover(hover, settled), True
 
 
 def _free_case(hover, errors, config) -> dict:
-    return _linear_measures(hover, _perturbed_trim(hover, errors), config.damping_threshold)
+    trim, settled = _perturbed_trim(hover, errors, config)
+    return dict(**_linear_measures(hover, trim, config.damping_threshold), settled_before_trim=settled)
 
 
 def _pole_case(hover, errors, config) -> dict:
-    free = _perturbed_trim(hover, errors)
+    free, settled = _perturbed_trim(hover, errors, config)
     if not free.converged:
-        return _linear_measures(hover, free, config.damping_threshold)
+        return dict(**_linear_measures(hover, free, config.damping_threshold), settled_before_trim=settled)
     trim = trim_hover(hover, grasp_the_pole(hover, free))
-    out = _linear_measures(hover, trim, config.damping_threshold)
+    out = dict(**_linear_measures(hover, trim, config.damping_threshold), settled_before_trim=settled)
     out["grasp_force_N"] = float(np.linalg.norm(hover.diagram.GetOutputPort("grasp_force").Eval(trim.context)))
     return out
 
 
 def _swing_case(hover, errors, config) -> dict:
-    trim = _perturbed_trim(hover, errors)
-    out = dict(trimmed=trim.converged, diverged=None, peak_attitude_error_deg=None, energy_peak_J=None,
-               energy_final_J=None, peak_joint_speed_fraction=None)
+    trim, settled = _perturbed_trim(hover, errors, config)
+    out = dict(trimmed=trim.converged, settled_before_trim=settled, diverged=None, peak_attitude_error_deg=None,
+               energy_peak_J=None, energy_final_J=None, peak_joint_speed_fraction=None)
     if not trim.converged:
         return out
     swing = hover.scenario.arm_swing
