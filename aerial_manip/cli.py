@@ -24,6 +24,9 @@ SCHEDULER_TIMEOUT_S = 3.0
 DASK_DEFAULT_PORT = 8786
 # --models of analyze energy (planar.PLANAR_DYNAMICS; a test checks they agree).
 PLANAR_MODELS = ("paper", "exact")
+# --variants / --cases of analyze robustness (analysis.robustness.VARIANTS, CASES; a test checks).
+ROBUSTNESS_VARIANTS = ("D", "D_tilde", "D_with_C")
+ROBUSTNESS_CASES = ("free", "pole", "swing")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -417,20 +420,20 @@ def _cmd_analyze_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_analyze_robustness(args: argparse.Namespace) -> int:
-    from .analysis.robustness import RobustnessConfig, robustness_study
+    from .analysis.robustness import (RobustnessConfig, format_first_failures, format_robustness_table,
+                                      robustness_study)
     from .plotting import plot_robustness
     scenario = _scenario_from_args(args)
     config = RobustnessConfig(levels=args.levels, samples=args.samples, seed=args.seed,
-                              airframe=scenario.airframe.name).validate()
+                              airframe=scenario.airframe.name, variants=args.variants, cases=args.cases,
+                              damping_threshold=args.damping_threshold).validate()
     with _executor_scope(args) as executor:
         out = _out_dir(args, "robustness")
         summary = robustness_study(config, scenario, executor=executor)
     plot_robustness(summary, out / "robustness.png")
     _write_json(out, summary)
-    for variant, levels in summary["variants"].items():
-        for level, case in levels.items():
-            print(f"{variant:9s} ±{float(level) * 100:4.1f} %: fraction stable {case['fraction_stable']:.2f}, "
-                  f"worst max Re λ {case['worst_max_real_part']:+.4f} 1/s ({len(case['samples'])} samples)")
+    print(format_robustness_table(summary))
+    print(format_first_failures(summary))
     print(f"results in {out}")
     return 0
 
@@ -662,12 +665,20 @@ def _add_analyze_commands(commands) -> None:
                        default=[0.2, 8.0, 200])
     sweep.add_argument("--airframe", choices=AIRFRAMES)
     sweep.add_argument("--decoupling", choices=DECOUPLINGS)
-    robustness = study_parser("robustness", "Monte-Carlo: D̃ alone vs D with C under parameter variation",
+    robustness = study_parser("robustness", "model error: D, D̃ and D + C, free, holding the pole, arm swing",
                               _cmd_analyze_robustness)
-    robustness.add_argument("--samples", type=_int_at_least(1), default=20, help="samples per level (>= 1)")
-    robustness.add_argument("--levels", type=_float_list(), default=[0.05, 0.10],
-                            help="relative variations in [0, 0.5), comma-separated")
-    robustness.add_argument("--seed", type=_int_at_least(0), default=1, help="seed of the variations (>= 0)")
+    robustness.add_argument("--samples", type=_int_at_least(1), default=20,
+                            help="samples per variant and level (>= 1)")
+    robustness.add_argument("--levels", type=_float_list(), default=[0.0, 0.05, 0.10, 0.15, 0.20],
+                            help="relative errors of the fuselage's and arm's inertial parameters in [0, 0.5), "
+                                 "comma-separated")
+    robustness.add_argument("--variants", type=_choice_list(ROBUSTNESS_VARIANTS), default=list(ROBUSTNESS_VARIANTS),
+                            help="orientation controllers, comma-separated")
+    robustness.add_argument("--cases", type=_choice_list(ROBUSTNESS_CASES), default=list(ROBUSTNESS_CASES),
+                            help="free hover (a), holding the jammed pole (b), arm swing at rated speed (c)")
+    robustness.add_argument("--damping-threshold", type=_positive_float, default=0.3,
+                            help="attitude damping ratio below which a sample counts as too lightly damped")
+    robustness.add_argument("--seed", type=_int_at_least(0), default=1, help="seed of the errors (>= 0)")
     robustness.add_argument("--airframe", choices=AIRFRAMES)
 
 

@@ -226,18 +226,33 @@ def scaled_spatial_inertia(default: SpatialInertia, mass_factor: float, com_fact
         RotationalInertia(I_new[0, 0], I_new[1, 1], I_new[2, 2], I_new[0, 1], I_new[0, 2], I_new[1, 2]))
 
 
+def perturbed_bodies(am: AerialManipulator) -> list:
+    """The bodies a model error acts on: the airframe's, the arm's and the gripper's (in
+    index order)."""
+    plant = am.plant
+    return [plant.get_body(index) for instance in [am.airframe] + am.arm_and_gripper_instances()
+            for index in plant.GetBodyIndices(instance)]
+
+
+def draw_inertial_errors(am: AerialManipulator, rng: np.random.Generator, level: float) -> dict[str, list[float]]:
+    """Per perturbed body (by name): its [mass, CoM, central inertia] factors, independent,
+    uniform in [1 − level, 1 + level]."""
+    return {body.name(): (1.0 + rng.uniform(-level, level, size=3)).tolist() for body in perturbed_bodies(am)}
+
+
+def apply_inertial_errors(am: AerialManipulator, plant_context, errors: dict[str, list[float]]) -> None:
+    """Writes the bodies' defaults scaled by ``errors`` (draw_inertial_errors) into
+    ``plant_context`` (the truth; a controller's nominal model keeps the defaults)."""
+    for body in perturbed_bodies(am):
+        body.SetSpatialInertiaInBodyFrame(plant_context, scaled_spatial_inertia(body.default_spatial_inertia(),
+                                                                                *errors[body.name()]))
+
+
 def perturb_inertial_parameters(am: AerialManipulator, plant_context, rng: np.random.Generator,
                                 level: float) -> None:
-    """Model error: writes into ``plant_context`` every airframe, arm and gripper body's
-    mass, CoM and central inertia scaled by independent factors uniform in
-    [1 − level, 1 + level] (the truth; a controller's nominal model keeps the defaults)."""
-    plant = am.plant
-    for instance in [am.airframe] + am.arm_and_gripper_instances():
-        for index in plant.GetBodyIndices(instance):
-            body = plant.get_body(index)
-            factors = 1.0 + rng.uniform(-level, level, size=3)
-            body.SetSpatialInertiaInBodyFrame(plant_context, scaled_spatial_inertia(body.default_spatial_inertia(),
-                                                                                    *factors))
+    """Model error: every airframe, arm and gripper body's mass, CoM and central inertia
+    scaled in ``plant_context`` by independent factors uniform in [1 − level, 1 + level]."""
+    apply_inertial_errors(am, plant_context, draw_inertial_errors(am, rng, level))
 
 
 def _check_initial_arm_pose(q0, joints) -> None:

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from aerial_manip.cli import PLANAR_MODELS, SCHEDULER_TIMEOUT_S, SWEEP_CHOICES, main, make_parser
+from aerial_manip.cli import (PLANAR_MODELS, ROBUSTNESS_CASES, ROBUSTNESS_VARIANTS, SCHEDULER_TIMEOUT_S,
+                              SWEEP_CHOICES, main, make_parser)
 from aerial_manip.results import MANIFEST_NAME
 
 # Commands by their words on the command line; which of them read a scenario file, write
@@ -210,6 +211,9 @@ def _cases():
         (robustness, ["--levels", "abc"], "argument --levels: expected one or more comma-separated numbers"),
         (robustness, ["--levels", "0.05,0.9"], "robustness.levels: each level must be in [0, 0.5), got 0.9"),
         (robustness, ["--seed", "-1"], "argument --seed: expected an integer >= 0"),
+        (robustness, ["--variants", "D,E"], "argument --variants: "),
+        (robustness, ["--cases", "free,storm"], "argument --cases: "),
+        (robustness, ["--damping-threshold", "-0.1"], "argument --damping-threshold: expected a finite number > 0"),
         (robustness, ["--airframe", "cessna"], "argument --airframe: invalid choice"),
     ]
     return cases
@@ -288,3 +292,6 @@ def test_choice_lists_match_the_library():
     from aerial_manip.planar import PLANAR_DYNAMICS
     assert tuple(SWEEP_CHOICES) == tuple(SWEEP_PARAMETERS)
     assert tuple(PLANAR_MODELS) == tuple(PLANAR_DYNAMICS)
+    from aerial_manip.analysis.robustness import CASES, VARIANTS
+    assert tuple(ROBUSTNESS_VARIANTS) == tuple(VARIANTS)
+    assert tuple(ROBUSTNESS_CASES) == tuple(CASES)
