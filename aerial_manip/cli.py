@@ -369,8 +369,11 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from .bench import format_bench, run_bench
+    from .bench import format_bench, format_soak, run_bench, run_soak
     out = Path(args.out) if args.out else _default_out("bench")
+    if args.soak:
+        print(format_soak(run_soak(out=out)))
+        return 0
     result = run_bench(quick=args.quick, repeat=args.repeat, out=out)
     print(format_bench(result))
     print(f"results in {out}")
@@ -441,6 +444,8 @@ def _add_bench_command(commands) -> None:
     bench = commands.add_parser("bench", help="speed and memory figures (bench.json)")
     bench.add_argument("--quick", action="store_true", help="short runs (for CI)")
     bench.add_argument("--repeat", type=int, default=3, help="runs per figure, >= 3 (min and median)")
+    bench.add_argument("--soak", action="store_true",
+                       help="only the soak: a 10-minute disturbed hover, bounded, flat memory, bit-identical logs")
     bench.add_argument("--out", help="output folder (default: results/bench-TIME)")
     bench.set_defaults(run=_cmd_bench)
 

@@ -1,7 +1,8 @@
-"""The continuous hover closed loop: plant + rotor + helicopter controllers + arm controller.
+"""The hover closed loop: plant + rotor + helicopter controllers + arm controller.
 
-Purely continuous and every system scalar-convertible, so the same diagram simulates,
-trims and linearises.
+Continuous by default and every system scalar-convertible, so the same diagram simulates,
+trims and linearises; ``time_step`` > 0 builds the discrete twin for simulation only, and
+``discrete_context`` carries a continuous context (a trim) over to it.
 """
 
 from __future__ import annotations
@@ -43,8 +44,8 @@ class HoverDiagram:
 
 
 def make_hover_diagram(scenario: Scenario | None = None, *, open_attitude_loop: bool = False,
-                       true_rotor: RotorConfig | None = None) -> HoverDiagram:
-    """The continuous hover closed loop.
+                       true_rotor: RotorConfig | None = None, time_step: float = 0.0) -> HoverDiagram:
+    """The hover closed loop (continuous unless ``time_step`` > 0).
 
     The arm is held in joint space (PD + gravity compensation) when
     ``scenario.coupling`` is "none", and otherwise runs the Cartesian impedance
@@ -56,7 +57,9 @@ def make_hover_diagram(scenario: Scenario | None = None, *, open_attitude_loop: 
     rotor act (``turbulence.py``; calm until ``turbulence.start_s`` > 0, so the trim is
     the calm one, while the loads' derivatives, the rotor's damping, enter A).
     ``true_rotor``: the rotor the physics runs when it differs from what the controllers
-    know.
+    know. ``time_step`` > 0 (s): a discrete plant with the rotor's lags in their exact
+    sampled form (``closed_loop``), for simulation only: trim and linearise the
+    continuous diagram (0, the default) and carry its state over (``discrete_context``).
 
     Exported inputs: ``position_target`` (3, m, in W), ``yaw_target`` (1, rad; not in
     modes kinematic_yaw and full_yaw, where the manipulator commands yaw), ``ee_target`` (12, the
@@ -69,7 +72,7 @@ def make_hover_diagram(scenario: Scenario | None = None, *, open_attitude_loop: 
     """
     scenario = coupled(scenario if scenario is not None else Scenario())
     builder = DiagramBuilder()
-    am = add_aerial_manipulator(builder, scenario)
+    am = add_aerial_manipulator(builder, scenario, time_step=time_step)
     if am.floating_joint is None:
         raise ValueError("airframe.fixed_to_world: a hover needs a free-flying fuselage")
     ft = add_ft_sensor(builder, am)
@@ -83,14 +86,14 @@ def make_hover_diagram(scenario: Scenario | None = None, *, open_attitude_loop: 
     turbulence = turbulence_forces(builder, am, scenario, rotor_config=true_rotor)
     helicopter = add_helicopter(builder, am, scenario, ft_wrench=ft.GetOutputPort("wrench"),
                                 extra_forces=extra_forces + turbulence, true_rotor=true_rotor,
-                                open_attitude_loop=open_attitude_loop)
+                                open_attitude_loop=open_attitude_loop, time_step=time_step)
     for force in turbulence:
         systems.update(wind=force.systems.wind, aerodynamic_loads=force.systems.loads)
     systems.update(rotor=helicopter.rotor, position=helicopter.position, attitude=helicopter.attitude,
                    yaw=helicopter.yaw)
     if helicopter.compensator is not None:
         systems["compensator"] = helicopter.compensator
-    arm = add_arm_controller(builder, am, scenario)
+    arm = add_arm_controller(builder, am, scenario, time_step=time_step)
     systems["arm"] = arm.controller
     yaw_from_arm = arm.impedance and scenario.impedance.mode == "yaw_axis"
     if arm.impedance:
@@ -156,3 +159,36 @@ def hover_context(hover: HoverDiagram, position_W=(0.0, 0.0, 0.0), yaw: float = 
         if hover.scenario.impedance.mode == "yaw_axis":
             arm.set_yaw_target(arm.GetMyContextFromRoot(context), yaw)
     return context
+
+
+def discrete_context(discrete: HoverDiagram, continuous: HoverDiagram, context):
+    """A context of the ``discrete`` hover (``time_step`` > 0) in the state of the
+    ``continuous`` one's ``context`` (e.g. its trim): the same time, exported inputs and
+    plant state, and every other system's continuous state as that system's discrete
+    state (the rotor's lags, the torque lag, the yaw integrator: same size and order).
+    Both diagrams must be built from the same scenario."""
+    target = discrete.diagram.CreateDefaultContext()
+    target.SetTime(context.get_time())
+    for i in range(continuous.diagram.num_input_ports()):
+        port = continuous.diagram.get_input_port(i)
+        if port.HasValue(context):
+            discrete.diagram.GetInputPort(port.get_name()).FixValue(target, port.Eval(context))
+    source_plant, target_plant = continuous.am.plant, discrete.am.plant
+    target_plant.SetPositionsAndVelocities(target_plant.GetMyContextFromRoot(target),
+                                           source_plant.GetPositionsAndVelocities(
+                                               source_plant.GetMyContextFromRoot(context)))
+    for system in continuous.diagram.GetSystems():
+        if system is source_plant:
+            continue
+        x = system.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
+        if x.size == 0:
+            continue
+        twin = discrete.diagram.GetSubsystemByName(system.get_name())
+        twin_context = twin.GetMyContextFromRoot(target)
+        if twin_context.num_discrete_state_groups() == 1 and twin_context.get_discrete_state(0).size() == x.size:
+            twin_context.SetDiscreteState(0, x)
+        elif twin_context.num_continuous_states() == x.size:
+            twin_context.SetContinuousState(x)
+        else:
+            raise ValueError(f"discrete_context: {system.get_name()!r} has no discrete twin of its {x.size} states")
+    return target

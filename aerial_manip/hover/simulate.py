@@ -6,7 +6,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import EventStatus
 
 from ..frames import body_rates_series
@@ -39,7 +39,8 @@ class HoverRun:
 
 def simulate_hover(hover: HoverDiagram, context, duration_s: float, *,
                    position_target=None, log_period_s: float = 0.01,
-                   accuracy: float = 1e-6, envelope: Envelope | None = Envelope()) -> HoverRun:
+                   accuracy: float = 1e-6, envelope: Envelope | None = Envelope(),
+                   config: SimulatorConfig | None = None) -> HoverRun:
     """Simulates the hover closed loop from ``context`` (not modified) for ``duration_s``.
 
     ``position_target`` (3, m) replaces the fixed target for the run (a step). A run
@@ -47,7 +48,8 @@ def simulate_hover(hover: HoverDiagram, context, duration_s: float, *,
     ``divergence`` says when and why. The hover diagram is simulated as it is (it gets
     no parent diagram, so its contexts keep working with ``GetMyContextFromRoot``); the
     outputs are recorded after every integrator step and resampled onto a
-    ``log_period_s`` grid.
+    ``log_period_s`` grid. ``config``: the integrator (scheme, step, accuracy, error
+    control) instead of the default error-controlled RK3 at ``accuracy``.
     """
     diagram = hover.diagram
     run_context = context.Clone()
@@ -70,7 +72,10 @@ def simulate_hover(hover: HoverDiagram, context, duration_s: float, *,
         return EventStatus.DidNothing()
 
     simulator = Simulator(diagram, run_context)
-    simulator.get_mutable_integrator().set_target_accuracy(accuracy)
+    if config is not None:
+        ApplySimulatorConfig(config, simulator)
+    else:
+        simulator.get_mutable_integrator().set_target_accuracy(accuracy)
     simulator.set_monitor(record)
     simulator.Initialize()
     start = time.perf_counter()
