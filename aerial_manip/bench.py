@@ -324,8 +324,8 @@ def soak(duration_s: float = 600.0, *, determinism_s: float = 20.0, seed: int = 
 # Horizons (s, simulated) of the new figures: full bench / --quick. The fixed-step
 # reference's rate does not depend on its horizon; the study's 5 s hold the step's
 # transient (rise and overshoot) at a third of the 10 s cost on this machine.
-REFERENCE_S = (10.0, 1.0)
-REPLAY_S = (5.0, 1.0)
+REFERENCE_S = (10.0, 0.5)
+REPLAY_S = (5.0, 0.5)
 STUDY_S = 5.0
 SOAK_S = 600.0
 

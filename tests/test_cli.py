@@ -143,6 +143,13 @@ def test_bench_quick_writes_every_key(tmp_path):
     assert all(bench[key]["runs"] == 3 for key in ("hover_rtf", "mission_rtf", "linearize_ms"))
     planar = bench["scipy_planar"]
     assert planar["max_dev_overall"] < 1e-8 and all(r > 0 for r in planar["drake_over_scipy"].values())
+    for airframe in ("main_tail", "flettner"):
+        for plant in ("discrete_1ms", "continuous_rk2_1ms"):
+            assert bench["reference_rtf"][airframe][plant]["min"] > 0
+    for key in ("mission_over_reference", "hover_over_reference", "hover_coupling_full_over_reference"):
+        assert bench[key] > 0, key
+    assert bench["replay"]["wall_s_with"]["runs"] == 3 and bench["replay"]["replay_overhead"] > -1
+    assert "soak" not in bench and "hover_integrators" not in bench  # full bench only
     mujoco = bench["mujoco"]
     if "skipped" not in mujoco:
         assert mujoco["open_loop"]["arm_q_max_dev_rad"] < 1e-6
