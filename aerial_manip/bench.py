@@ -307,6 +307,12 @@ def soak(duration_s: float = 600.0, *, determinism_s: float = 20.0, seed: int = 
         max_attitude_dev_rad=float(np.abs(fuselage[:, 0:3] - fuselage[0, 0:3]).max()),
         max_arm_joint_dev_rad=float(np.abs(arm[:, 0:7] - arm[0, 0:7]).max()),
         rss_growth_mb=float(after_minute[-1, 1] - after_minute[0, 1]))
+    # Per minute: a drift grows from minute to minute, a bounded response does not.
+    distance = np.linalg.norm(fuselage[:, 3:6] - fuselage[0, 3:6], axis=1)
+    minute = (log["time"] // 60.0).astype(int)
+    figures["max_position_dev_per_minute_m"] = [float(distance[minute == m].max()) for m in np.unique(minute)]
+    figures["mean_position_offset_m"] = (fuselage[log["time"] >= 60.0, 3:6].mean(axis=0)
+                                         - fuselage[0, 3:6]).tolist() if log["time"][-1] >= 60.0 else None
     bounded = all(figures[name] <= bound for name, bound in SOAK_BOUNDS.items())
     here = soak_log_hash(determinism_s, seed)
     with make_executor("process", max_workers=1) as executor:
@@ -506,7 +512,9 @@ def format_soak(figures: dict) -> str:
             f"max |Δrpy| {figures['max_attitude_dev_rad']:.3f} rad (≤ {bounds['max_attitude_dev_rad']:.3f}), "
             f"arm {figures['max_arm_joint_dev_rad']:.4f} rad (≤ {bounds['max_arm_joint_dev_rad']:g}), "
             f"RSS growth minute 1 → end {figures['rss_growth_mb']:+.1f} MB (≤ {bounds['rss_growth_mb']:g}): "
-            f"{'bounded' if figures['bounded'] else 'NOT bounded'}; {figures['determinism_s']:g} s logs "
+            f"{'bounded' if figures['bounded'] else 'NOT bounded'}; max |Δp| per minute "
+            + ", ".join(f"{d:.2f}" for d in figures["max_position_dev_per_minute_m"]) + " m; "
+            f"{figures['determinism_s']:g} s logs "
             f"{'bit-identical' if figures['bit_identical'] else 'DIFFER'} here, in a fresh process and on a "
             f"2-worker pool")
 
