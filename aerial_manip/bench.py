@@ -309,7 +309,7 @@ def soak(duration_s: float = 600.0, *, determinism_s: float = 20.0, seed: int = 
         rss_growth_mb=float(after_minute[-1, 1] - after_minute[0, 1]))
     # Per minute: a drift grows from minute to minute, a bounded response does not.
     distance = np.linalg.norm(fuselage[:, 3:6] - fuselage[0, 3:6], axis=1)
-    minute = (log["time"] // 60.0).astype(int)
+    minute = np.maximum(np.ceil(log["time"] / 60.0) - 1, 0).astype(int)  # t = 60 s closes minute 0
     figures["max_position_dev_per_minute_m"] = [float(distance[minute == m].max()) for m in np.unique(minute)]
     figures["mean_position_offset_m"] = (fuselage[log["time"] >= 60.0, 3:6].mean(axis=0)
                                          - fuselage[0, 3:6]).tolist() if log["time"][-1] >= 60.0 else None
