@@ -535,8 +535,12 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from .bench import format_bench, run_bench
+    from .bench import format_bench, format_soak, run_bench, run_soak
     out = _out_dir(args, "bench")
+    if args.soak:
+        print(format_soak(run_soak(out=out)))
+        print(f"results in {out}")
+        return 0
     result = run_bench(quick=args.quick, repeat=args.repeat, out=out)
     print(format_bench(result))
     print(f"results in {out}")
@@ -623,6 +627,8 @@ def _add_bench_command(commands) -> None:
     bench = _command(commands, "bench", "speed and memory figures (bench.json)", _cmd_bench)
     bench.add_argument("--quick", action="store_true", help="short runs (for CI)")
     bench.add_argument("--repeat", type=_int_at_least(3), default=3, help="runs per figure, >= 3 (min and median)")
+    bench.add_argument("--soak", action="store_true",
+                       help="only the soak: a 10-minute disturbed hover, bounded, flat memory, bit-identical logs")
     _add_out_arguments(bench, "bench")
 
 

@@ -6,8 +6,8 @@ import json
 
 import pytest
 
-from aerial_manip.analysis.campaign import (CampaignConfig, load_campaign, outcome, run_case, sample_cases,
-                                            summarize)
+from aerial_manip.analysis.campaign import (CampaignConfig, UncertaintyConfig, load_campaign, outcome, run_case,
+                                            sample_cases, summarize)
 from aerial_manip.analysis.stats import distribution, wilson_interval
 from aerial_manip.cli import main
 from aerial_manip.config import ConfigError
@@ -91,3 +91,11 @@ def test_wilson_interval_and_distribution():
 def test_bad_campaign_files_name_the_field(text, match):
     with pytest.raises(ConfigError, match=match):
         load_campaign(data=text)
+
+
+def test_a_campaign_file_overlays_its_sections_on_the_defaults():
+    config = load_campaign(data="runs: 4\nuncertainty: {model_error: 0.0}\nmission: {duration_s: 30}")
+    assert config.runs == 4 and config.uncertainty.model_error == 0.0
+    # The keys the file leaves out keep their defaults.
+    assert config.uncertainty.gust_peak_N == UncertaintyConfig().gust_peak_N
+    assert config.mission.duration_s == 30.0

@@ -175,6 +175,7 @@ def _cases():
         (campaign, ["--couplings", ""], "argument --couplings: unknown ''"),
         (campaign, ["--couplings", "full_yaw"], "variants.full_yaw: scenario.coupling: full_yaw uses"),
         (bench, ["--quick=1"], "argument --quick: ignored explicit argument"),
+        (bench, ["--soak=yes"], "argument --soak: ignored explicit argument"),
         (bench, ["--repeat", "2"], "argument --repeat: expected an integer >= 3, got '2'"),
         (bench, ["--repeat", "many"], "argument --repeat: expected an integer >= 3"),
         (energy, ["--config", "{payload}"], "unrecognized arguments: --config"),

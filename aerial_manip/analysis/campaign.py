@@ -73,7 +73,7 @@ class UncertaintyConfig:
     # scaled by factors in 1 ± this (the controllers keep the nominal model).
     model_error: float = 0.05
 
-    def validate(self, path: str = "uncertainty") -> None:
+    def validate(self, path: str = "uncertainty") -> "UncertaintyConfig":
         for name in ("breakaway_spread", "model_error"):
             value = getattr(self, name)
             check_positive(f"{path}.{name}", value, allow_zero=True)
@@ -85,6 +85,7 @@ class UncertaintyConfig:
         if self.gust_duration_s[0] <= 0.0:
             fail(f"{path}.gust_duration_s", f"must be > 0, got {self.gust_duration_s[0]}")
         _check_range(f"{path}.vision_noise_scale", self.vision_noise_scale, low=0.0)
+        return self
 
 
 @dataclass
