@@ -80,7 +80,8 @@ def add_helicopter(builder: DiagramBuilder, am: AerialManipulator, scenario: Sce
                    arm_state: OutputPort | None = None, rates: ControllerRates | None = None,
                    extra_forces: Sequence[Union[OutputPort, Callable[[object], OutputPort]]] = (),
                    true_rotor: RotorConfig | None = None,
-                   open_attitude_loop: bool = False, time_step: float = 0.0) -> HelicopterSystems:
+                   open_attitude_loop: bool = False, time_step: float = 0.0,
+                   rotor_limit_windows: tuple = ()) -> HelicopterSystems:
     """Adds the rotor and the position, attitude and yaw loops (and C when configured),
     wired to the plant.
 
@@ -100,6 +101,8 @@ def add_helicopter(builder: DiagramBuilder, am: AerialManipulator, scenario: Sce
       the controllers know ``scenario.rotor`` (``HelicopterModel.from_plant``).
     - ``time_step``: the plant's period (s) when it is discrete; the rotor's lags are then
       discrete too (their exact sampled form), 0: continuous.
+    - ``rotor_limit_windows``: ``faults.FaultWindow`` s that scale the rotor's limits down
+      over time (a degraded rotor; simulation diagrams only).
 
     Leaves unconnected: ``helicopter.position_controller`` ``position_target``,
     ``helicopter.yaw_controller`` ``yaw_target`` (and, with the attitude loop open,
@@ -113,7 +116,8 @@ def add_helicopter(builder: DiagramBuilder, am: AerialManipulator, scenario: Sce
     arm_state = arm_state if arm_state is not None else plant.get_state_output_port(am.arm)
     true_rotor = true_rotor if true_rotor is not None else scenario.rotor
     add = builder.AddNamedSystem
-    rotor = add("helicopter.rotor", rotor_dynamics(rotor_layout(am, true_rotor), true_rotor, time_step))
+    rotor = add("helicopter.rotor", rotor_dynamics(rotor_layout(am, true_rotor), true_rotor, time_step,
+                                                        rotor_limit_windows))
     position = add("helicopter.position_controller", PositionController(model, gains))
     attitude = add("helicopter.attitude_controller",
                    AttitudeController(model, gains, scenario, open_attitude_loop))

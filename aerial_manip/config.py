@@ -265,6 +265,16 @@ class RotorBlades:
         """K_hub = N K_β/2: hub moment per radian of tip-path-plane tilt, N m/rad."""
         return self.blade_count * self.flap_stiffness_N_m_rad / 2.0
 
+    def max_thrust_N(self, air_density_kg_m3: float, max_blade_loading: float) -> float:
+        """T_max = (C_T/σ)_max σ ρ π R² (ΩR)²: the thrust at which the blades reach their
+        stall blade loading at this tip speed, N (models/README.md §7.5)."""
+        return (max_blade_loading * self.solidity * air_density_kg_m3 * math.pi * self.radius_m ** 2
+                * (self.speed_rad_s * self.radius_m) ** 2)
+
+    def max_hub_moment_N_m(self, max_flap_angle_rad: float) -> float:
+        """K_hub β_max: the flap springs' hub moment with the disc tilted to its stop, N m."""
+        return self.hub_stiffness_N_m_rad * max_flap_angle_rad
+
 
 # The lift rotor of each airframe (the Flettner has two alike). Choices and sources in
 # models/README.md §7: blade count, mass and radius are the airframe models' (§5);
@@ -323,6 +333,15 @@ class RotorConfig:
     rotational_damping_N_m_s: float = 0.0
     # Linear aerodynamic damping of fuselage translation, N s/m (0: off).
     translational_damping_N_s_m: float = 0.0
+    # Physical limits (models/README.md §7.5), applied to the commands in every diagram:
+    # the blade loading C_T/σ at which the blades stall in hover, 1 (0.12–0.14 [JOH]),
+    # which sets the largest thrust at the rotor's tip speed and solidity;
+    max_blade_loading: float = 0.13
+    # the largest tilt of the tip-path plane relative to the shaft (the flap stops), rad
+    # (8°), which sets the largest hub moment of the flap springs;
+    max_flap_angle_rad: float = 0.14
+    # false: no limits (the unbounded rotor of the earlier studies).
+    limits: bool = True
 
     def blades(self, airframe: str) -> RotorBlades:
         """The airframe's blade data with the values set here: a spin inertia sets the
@@ -360,6 +379,11 @@ class RotorConfig:
             fail(f"{path}.figure_of_merit", f"must be in (0, 1], got {self.figure_of_merit}")
         for name in ("rotational_damping_N_m_s", "translational_damping_N_s_m"):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
+        if not 0.0 < self.max_blade_loading <= 0.2:
+            fail(f"{path}.max_blade_loading", f"must be a blade loading C_T/sigma in (0, 0.2], got "
+                 f"{self.max_blade_loading}")
+        if not 0.0 < self.max_flap_angle_rad <= 0.5:
+            fail(f"{path}.max_flap_angle_rad", f"must be in (0, 0.5] rad, got {self.max_flap_angle_rad}")
 
 
 @dataclass
@@ -804,6 +828,12 @@ def _check_keys(raw, schema, path: str) -> None:
             fail(where, f"expected true or false, got {value!r}")
         elif hint is str and not isinstance(value, str):
             fail(where, f"expected a string, got {value!r}")
+        elif typing.get_origin(hint) is list and dataclasses.is_dataclass(typing.get_args(hint)[0]):
+            # A list of sections (a mission's faults): each item is checked as its own section.
+            if not isinstance(value, list):
+                fail(where, f"expected a list, got {value!r}")
+            for i, item in enumerate(value):
+                _check_keys(item, typing.get_args(hint)[0], f"{where}[{i}]")
         elif typing.get_origin(hint) is list:
             if not isinstance(value, list) or not all(
                 isinstance(v, (int, float)) and not isinstance(v, bool) for v in value

@@ -18,7 +18,10 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+import pydrake.math as drake_math
+
 from .config import RotorConfig
+from .faults import FaultWindow
 from .frames import FUSELAGE_STATE_SIZE, cross3, rotation_WH, skew
 
 
@@ -90,6 +93,65 @@ def rotor_layout(am, rotor: RotorConfig) -> RotorLayout:
     return RotorLayout(int(am.fuselage.index()), lift, tail, airframe)
 
 
+@dataclass(frozen=True)
+class RotorLimits:
+    """The physical limits of an airframe's lift rotors (models/README.md §7.5).
+
+    ``max_thrust_per_rotor_N``: T_max = (C_T/σ)_max σ ρ π R² (ΩR)², the thrust at which
+    the blades reach their stall blade loading; ``max_lift_N``: the net lift along z_H
+    that the rotors give at T_max (T_max / thrust_per_lift); ``max_hub_torque_N_m``: the
+    roll/pitch hub moment of the flap springs of all lift rotors with the discs at their
+    stops, Σ K_hub β_max (the tilted thrust's moment T h β_max about Ho comes on top: a
+    conservative limit for the lumped rotor); ``max_flap_angle_rad``: β_max, the largest
+    tilt of a tip-path plane relative to its shaft (the flapping rotor's limit).
+    """
+
+    max_thrust_per_rotor_N: float
+    max_lift_N: float
+    max_hub_torque_N_m: float
+    max_flap_angle_rad: float
+
+    @staticmethod
+    def of(layout: "RotorLayout", rotor: RotorConfig) -> "RotorLimits":
+        blades = rotor.blades(layout.airframe)
+        thrust = blades.max_thrust_N(rotor.air_density_kg_m3, rotor.max_blade_loading)
+        return RotorLimits(max_thrust_per_rotor_N=thrust, max_lift_N=thrust / layout.thrust_per_lift,
+                           max_hub_torque_N_m=len(layout.lift_rotors) * blades.max_hub_moment_N_m(
+                               rotor.max_flap_angle_rad),
+                           max_flap_angle_rad=rotor.max_flap_angle_rad)
+
+
+def limit_scale(windows: tuple[FaultWindow, ...], time) -> float:
+    """The factor on the limits at ``time`` (s): the smallest magnitude of the active
+    ``windows`` (a degraded rotor, fault injection; float time only), else 1."""
+    t = float(time)
+    return min([1.0] + [w.magnitude for w in windows if w.active(t)])
+
+
+def scalar_value(x) -> float:
+    """The float value of a float, AutoDiffXd or constant Expression."""
+    if hasattr(x, "value"):
+        return float(x.value())
+    if hasattr(x, "Evaluate"):
+        return float(x.Evaluate())
+    return float(x)
+
+
+def saturate_upper(value, limit):
+    """min(value, limit) for any scalar type (float, AutoDiffXd, Expression)."""
+    return min(value, limit) if isinstance(value, float) else drake_math.min(value, limit)
+
+
+def saturate_norm(vector, limit):
+    """``vector`` scaled down to the length ``limit`` when it is longer, for any scalar
+    type: the direction kept (the disc tilts toward the commanded azimuth)."""
+    squared = vector[0] * vector[0] + vector[1] * vector[1]
+    if isinstance(squared, float):
+        return vector if squared <= limit * limit else vector * (limit / np.sqrt(squared))
+    # No square root of 0 (its AutoDiff derivative is NaN): the max picks limit² below the limit.
+    return vector * (limit / np.sqrt(drake_math.max(squared, limit * limit)))
+
+
 def drag_torque(rotor: RotorConfig, thrust):
     """Momentum-theory drag torque of a rotor giving ``thrust`` N: P/(FM Ω), N m
     (``rotor`` resolved: radius and speed set)."""
@@ -125,6 +187,14 @@ def RotorDynamics_(T):
         discrete plant's simulation): the lag's exact zero-order-hold discretisation
         ``x ← e^{−ωT} x + (1 − e^{−ωT}) u``, the same response at the samples.
 
+        **Limits** (``rotor.limits``, ``RotorLimits``): the lift command is clipped to the
+        lift at the blades' stall loading and the roll/pitch hub-torque command to the
+        flap springs' moment at the flap stops (its length; the direction kept) before
+        the lags, so the generated values stay inside them; the yaw torque is not
+        limited. ``limit_windows`` (fault injection, simulation only) scale the limits
+        down over their time windows (a degraded rotor). Output ``saturation`` (2): 1
+        where the lift / hub-torque command is beyond its limit now, else 0.
+
         Output ``spatial_force``: the wrench on the fuselage, about Ho, expressed in W:
         lift along each shaft at its hub; hub torques; yaw torque by the tail rotor's
         thrust at the tail hub (with its side force) or as a differential rotor torque;
@@ -143,13 +213,17 @@ def RotorDynamics_(T):
             - spatial_force
             - wrench_H
             - generated
+            - saturation
         """
 
-        def _construct(self, layout: RotorLayout, rotor: RotorConfig, time_step: float = 0.0, converter=None):
+        def _construct(self, layout: RotorLayout, rotor: RotorConfig, time_step: float = 0.0,
+                       limit_windows: tuple[FaultWindow, ...] = (), converter=None):
             LeafSystem_[T].__init__(self, converter)
             self._layout = layout
             self._time_step = float(time_step)
             self._rotor = rotor.for_airframe(layout.airframe)
+            self.limits = RotorLimits.of(layout, rotor) if rotor.limits else None
+            self._limit_windows = tuple(limit_windows)
             self._h_H = layout.angular_momentum_H(rotor)
             self._thrust_per_lift = layout.thrust_per_lift
             self._wrench_per_state = self._linear_wrench_map()
@@ -179,13 +253,44 @@ def RotorDynamics_(T):
             self.DeclareVectorOutputPort("wrench_H", 6, self._calc_wrench_H,
                                          prerequisites_of_calc=state_only)
             self.DeclareStateOutputPort("generated", state_index)
+            self.DeclareVectorOutputPort("saturation", 2, self._calc_saturation, prerequisites_of_calc={
+                self._lift_port.ticket(), self._hub_port.ticket(), self.time_ticket()})
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._layout, other._rotor, other._time_step, converter=converter)
+            Impl._construct(self, other._layout, other._rotor, other._time_step, other._limit_windows,
+                            converter=converter)
+
+        def _limits_now(self, context):
+            """(max lift N, max hub torque N m) at the context's time, or None without limits."""
+            if self.limits is None:
+                return None
+            scale = limit_scale(self._limit_windows, context.get_time()) if self._limit_windows else 1.0
+            return scale * self.limits.max_lift_N, scale * self.limits.max_hub_torque_N_m
 
         def _command(self, context):
-            return np.concatenate([self._lift_port.Eval(context), self._hub_port.Eval(context),
-                                   self._yaw_port.Eval(context)])
+            """The commands [lift, τx, τy, τz], the lift and hub torques saturated."""
+            lift, hub = self._lift_port.Eval(context), self._hub_port.Eval(context)
+            limits = self._limits_now(context)
+            if limits is not None:
+                lift = [saturate_upper(lift[0], limits[0])]
+                hub = saturate_norm(hub, limits[1])
+            return np.concatenate([lift, hub, self._yaw_port.Eval(context)])
+
+        def limits_binding(self, context) -> list[str]:
+            """Which commands are at or beyond their limits in this system's ``context``:
+            "lift", "hub_torque" (float values of the inputs; the trim reports it)."""
+            limits = self._limits_now(context)
+            if limits is None:
+                return []
+            lift = scalar_value(self._lift_port.Eval(context)[0])
+            hub = np.array([scalar_value(v) for v in self._hub_port.Eval(context)])
+            return ([name for name, binding in (("lift", lift >= limits[0] * (1.0 - 1e-9)),
+                                                ("hub_torque", float(np.linalg.norm(hub)) >= limits[1] * (1.0 - 1e-9)))
+                     if binding])
+
+        def _calc_saturation(self, context, output):
+            binding = self.limits_binding(context)
+            output.SetFromVector([1.0 if "lift" in binding else 0.0, 1.0 if "hub_torque" in binding else 0.0])
 
         def generated(self, context) -> np.ndarray:
             """The generated [lift, τx, τy, τz] (the state, continuous or discrete)."""

@@ -120,7 +120,9 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from .config import ConfigError, RotorConfig
 from .frames import FUSELAGE_STATE_SIZE, cross3, rotation_WH
-from .rotor import RotorDynamics, RotorLayout, add_drag_and_damping
+from .faults import FaultWindow
+from .rotor import (RotorDynamics, RotorLayout, RotorLimits, add_drag_and_damping, limit_scale, saturate_norm,
+                    saturate_upper, scalar_value)
 
 # The quarter turn J a = z_S × a in the disc plane's (x_S, y_S) coordinates.
 _J = np.array([[0.0, -1.0], [1.0, 0.0]])
@@ -159,11 +161,18 @@ def FlappingRotorDynamics_(T):
         N m, roll and pitch in H; mapped to cyclic by the inverse steady relation),
         ``yaw_torque_command`` (1, N m), ``fuselage_state`` (12).
 
+        Limits (``rotor.limits``, ``RotorLimits``): the lift command is clipped to the lift
+        at the blades' stall loading, and each rotor's commanded tilt â to the flap stop
+        β_max (its length; the azimuth kept), so the hub moment is limited where the disc
+        is; ``limit_windows`` (fault injection, simulation only) scale both down over their
+        time windows.
+
         Outputs: ``spatial_force`` (the wrench on the fuselage about Ho, expressed in W),
         ``wrench_H`` (6, the same as [τ; f] in H), ``generated`` (4: lift N; roll and
         pitch moment about Ho, N m in H, that the disc tilts produce — springs plus the
         tilted thrust —, the lumped model's hub torques; yaw torque N m), ``flapping``
-        (2 per lift rotor: a_x, a_y in rad).
+        (2 per lift rotor: a_x, a_y in rad), ``saturation`` (2: 1 where the lift command /
+        a commanded tilt is beyond its limit, else 0).
 
         .. pydrake_system::
 
@@ -178,12 +187,16 @@ def FlappingRotorDynamics_(T):
             - wrench_H
             - generated
             - flapping
+            - saturation
         """
 
-        def _construct(self, layout: RotorLayout, rotor: RotorConfig, converter=None):
+        def _construct(self, layout: RotorLayout, rotor: RotorConfig, limit_windows: tuple[FaultWindow, ...] = (),
+                       converter=None):
             LeafSystem_[T].__init__(self, converter)
             self._layout = layout
             self._rotor = rotor.for_airframe(layout.airframe)
+            self.limits = RotorLimits.of(layout, rotor) if rotor.limits else None
+            self._limit_windows = tuple(limit_windows)
             blades = rotor.blades(layout.airframe)
             rho = self._rotor.air_density_kg_m3
             omega = blades.speed_rad_s
@@ -229,9 +242,48 @@ def FlappingRotorDynamics_(T):
                                          prerequisites_of_calc={self.xc_ticket()})
             self.DeclareVectorOutputPort("flapping", self._num_tilts, self._calc_flapping,
                                          prerequisites_of_calc={self.xc_ticket()})
+            self.DeclareVectorOutputPort("saturation", 2, self._calc_saturation, prerequisites_of_calc={
+                self.xc_ticket(), self._lift_port.ticket(), self._hub_port.ticket(), self.time_ticket()})
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._layout, other._rotor, converter=converter)
+            Impl._construct(self, other._layout, other._rotor, other._limit_windows, converter=converter)
+
+        def _limits_now(self, context):
+            """(max lift N, max tilt rad) at the context's time, or None without limits."""
+            if self.limits is None:
+                return None
+            scale = limit_scale(self._limit_windows, context.get_time()) if self._limit_windows else 1.0
+            return scale * self.limits.max_lift_N, scale * self.limits.max_flap_angle_rad
+
+        def _lift_command(self, context):
+            lift = self._lift_port.Eval(context)[0]
+            limits = self._limits_now(context)
+            return lift if limits is None else saturate_upper(lift, limits[0])
+
+        def _target_tilts(self, context, lift):
+            """The commanded tilts â (n_rotors, 2), each within the flap stop."""
+            target = self.commanded_tilts(self._thrust_per_lift * lift, self._hub_port.Eval(context))
+            limits = self._limits_now(context)
+            if limits is None:
+                return target
+            return np.array([saturate_norm(a, limits[1]) for a in target])
+
+        def limits_binding(self, context) -> list[str]:
+            """Which commands are at or beyond their limits in this system's ``context``:
+            "lift", "hub_torque" (a commanded tilt at the flap stop); float values."""
+            limits = self._limits_now(context)
+            if limits is None:
+                return []
+            lift, _, _ = self._state(context)
+            command = scalar_value(self._lift_port.Eval(context)[0])
+            tilts = self.commanded_tilts(self._thrust_per_lift * lift, self._hub_port.Eval(context))
+            largest = max(float(np.hypot(scalar_value(a[0]), scalar_value(a[1]))) for a in tilts)
+            return [name for name, binding in (("lift", command >= limits[0] * (1.0 - 1e-9)),
+                                               ("hub_torque", largest >= limits[1] * (1.0 - 1e-9))) if binding]
+
+        def _calc_saturation(self, context, output):
+            binding = self.limits_binding(context)
+            output.SetFromVector([1.0 if "lift" in binding else 0.0, 1.0 if "hub_torque" in binding else 0.0])
 
         def _state(self, context):
             """(lift N, yaw torque N m, tilts (n_rotors, 2) rad) from the context."""
@@ -262,9 +314,9 @@ def FlappingRotorDynamics_(T):
             lift, yaw, tilts = self._state(context)
             s = self._fuselage_port.Eval(context)
             w_H = rotation_WH(s[0:3]).T @ s[6:9]
-            commands = np.array([self._lift_port.Eval(context)[0], self._yaw_port.Eval(context)[0]])
+            commands = np.array([self._lift_command(context), self._yaw_port.Eval(context)[0]])
             lag = self._lag_rates * (commands - np.array([lift, yaw]))
-            target = self.commanded_tilts(self._thrust_per_lift * lift, self._hub_port.Eval(context))
+            target = self._target_tilts(context, lift)
             rates = [-(r["P"] @ w_H) + r["MinvK"] @ (target[i] - tilts[i]) for i, r in enumerate(self._rotors)]
             derivatives.get_mutable_vector().SetFromVector(np.concatenate([lag] + rates))
 
@@ -314,14 +366,16 @@ def FlappingRotorDynamics_(T):
 FlappingRotorDynamics = FlappingRotorDynamics_[None]
 
 
-def rotor_dynamics(layout: RotorLayout, rotor: RotorConfig, time_step: float = 0.0):
+def rotor_dynamics(layout: RotorLayout, rotor: RotorConfig, time_step: float = 0.0,
+                   limit_windows: tuple[FaultWindow, ...] = ()):
     """The rotor system that ``rotor.model`` names: ``RotorDynamics`` ("lumped") or
     ``FlappingRotorDynamics`` ("flapping"), for the rotors of ``layout``; ``time_step`` > 0
     (s): the lumped rotor's lags discrete, for a discrete plant (the flapping rotor is
-    continuous only: its disc modes want an error-controlled integrator)."""
+    continuous only: its disc modes want an error-controlled integrator);
+    ``limit_windows``: the rotor's limits scaled down over time (fault injection)."""
     if rotor.model != "flapping":
-        return RotorDynamics(layout, rotor, time_step)
+        return RotorDynamics(layout, rotor, time_step, limit_windows)
     if time_step > 0.0:
         raise ConfigError("scenario.rotor.model: the flapping rotor runs with a continuous plant only; "
                           "set the simulation's plant time step to 0")
-    return FlappingRotorDynamics(layout, rotor)
+    return FlappingRotorDynamics(layout, rotor, limit_windows)

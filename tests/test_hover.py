@@ -22,6 +22,7 @@ def _trimmed(airframe="main_tail", **control):
 def test_trim_is_an_exact_equilibrium_and_asymptotically_stable(airframe_name, decoupling, compensator):
     hover, trim = _trimmed(airframe_name, decoupling=decoupling, compensator=compensator)
     assert trim.residual <= 1e-9
+    assert trim.limits_binding == []  # the rotor's thrust and hub-torque limits are not reached
     linear, names = linearize_hover(hover, trim)
     assert len(names) == linear.A().shape[0] == 30
     eigenvalues = np.linalg.eigvals(linear.A())

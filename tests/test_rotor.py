@@ -6,6 +6,7 @@ from pydrake.systems.primitives import Linearize
 
 from aerial_manip.config import ConfigError, RotorConfig
 from aerial_manip.diagrams import make_plant_diagram
+from aerial_manip.faults import FaultWindow
 from aerial_manip.rotor import RotorDynamics, rotor_layout
 from conftest import scenario_for
 
@@ -155,3 +156,58 @@ def test_drag_torque_from_momentum_theory():
     # Counter-clockwise rotor: its drag turns the fuselage clockwise (−z).
     np.testing.assert_allclose(wrench[2], -power / config.speed_rad_s, rtol=1e-12)
     assert RotorConfig().drag_torque is False
+
+
+def test_limits_from_blade_loading_and_flap_stops(airframe_name):
+    """T_max = (C_T/σ)_max σ ρ π R² (ΩR)² and Σ K_hub β_max, hand-computed from §7.1."""
+    rotor, layout, config = _rotor(airframe_name)
+    blades = config.blades(airframe_name)
+    sigma = blades.blade_count * blades.chord_m / (np.pi * blades.radius_m)
+    t_max = 0.13 * sigma * 1.225 * np.pi * blades.radius_m ** 2 * (blades.speed_rad_s * blades.radius_m) ** 2
+    np.testing.assert_allclose(rotor.limits.max_thrust_per_rotor_N, t_max, rtol=1e-12)
+    expected = dict(main_tail=(1859.1, 392.0), flettner=(1064.4, 2 * 242.2))[airframe_name]
+    np.testing.assert_allclose(rotor.limits.max_thrust_per_rotor_N, expected[0], atol=0.1)
+    np.testing.assert_allclose(rotor.limits.max_hub_torque_N_m, expected[1], atol=0.1)
+    # The hover weight (1177.2 N) is well inside: a thrust margin of 1.5 or more.
+    assert rotor.limits.max_lift_N > 1.5 * 1177.2
+
+
+def test_commands_beyond_the_limits_are_clipped_and_flagged(airframe_name):
+    rotor, _, _ = _rotor(airframe_name)
+    context = rotor.CreateDefaultContext()
+    lift_max, hub_max = rotor.limits.max_lift_N, rotor.limits.max_hub_torque_N_m
+    rotor.GetInputPort("lift_command").FixValue(context, [3.0 * lift_max])
+    rotor.GetInputPort("hub_torque_command").FixValue(context, [3.0 * hub_max, 4.0 * hub_max])
+    rotor.GetInputPort("yaw_torque_command").FixValue(context, [10.0])
+    rotor.GetInputPort("fuselage_state").FixValue(context, np.zeros(12))
+    # The lags' derivative ω (u − x) at x = 0 is ω times the clipped command: the same as
+    # with the command at the limit; the hub torque's direction is kept.
+    xdot = rotor.EvalTimeDerivatives(context).CopyToVector()
+    at_limit = context.Clone()
+    rotor.GetInputPort("lift_command").FixValue(at_limit, [lift_max])
+    rotor.GetInputPort("hub_torque_command").FixValue(at_limit, [0.6 * hub_max, 0.8 * hub_max])
+    np.testing.assert_allclose(xdot, rotor.EvalTimeDerivatives(at_limit).CopyToVector(), rtol=1e-12)
+    assert xdot[3] > 0.0  # the yaw torque is not limited (10 N m passes)
+    np.testing.assert_array_equal(rotor.GetOutputPort("saturation").Eval(context), [1.0, 1.0])
+    assert rotor.limits_binding(context) == ["lift", "hub_torque"]
+    rotor.GetInputPort("lift_command").FixValue(context, [0.5 * lift_max])
+    rotor.GetInputPort("hub_torque_command").FixValue(context, [0.1 * hub_max, 0.0])
+    np.testing.assert_array_equal(rotor.GetOutputPort("saturation").Eval(context), [0.0, 0.0])
+    unlimited, _, _ = _rotor(airframe_name, limits=False)
+    assert unlimited.limits is None
+
+
+def test_a_degraded_rotor_window_scales_the_limits():
+    rotor, layout, config = _rotor("main_tail")
+    degraded = RotorDynamics(layout, config, 0.0, (FaultWindow("saturation", 1.0, 2.0, 0.5),))
+    context = degraded.CreateDefaultContext()
+    degraded.GetInputPort("lift_command").FixValue(context, [0.7 * rotor.limits.max_lift_N])
+    degraded.GetInputPort("hub_torque_command").FixValue(context, [0.0, 0.0])
+    degraded.GetInputPort("yaw_torque_command").FixValue(context, [0.0])
+    degraded.GetInputPort("fuselage_state").FixValue(context, np.zeros(12))
+    assert degraded.limits_binding(context) == []
+    context.SetTime(1.5)
+    assert degraded.limits_binding(context) == ["lift"]
+    context.SetTime(2.0)
+    assert degraded.limits_binding(context) == []
+    assert degraded.ToAutoDiffXd() is not None

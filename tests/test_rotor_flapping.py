@@ -182,8 +182,9 @@ def test_no_aerodynamics_and_a_stiff_hub_give_the_lumped_gyroscope(plants, airfr
     body rate tends to the lumped −ω × h, i.e. [h×]; on the Flettner only the residual,
     lateral h of the two counter-rotating tilted rotors is left (roll ↔ yaw)."""
     am = plants[airframe_name]
+    # Limits off: in air this thin the blades could not lift the weight (T_max ∝ ρ).
     flapping, lumped, layout, config = _systems(am, airframe_name, air_density_kg_m3=1e-5,
-                                                flap_stiffness_N_m_rad=1e6)
+                                                flap_stiffness_N_m_rad=1e6, limits=False)
     h = layout.angular_momentum_H(config)
     h_cross = np.array([[0, -h[2], h[1]], [h[2], 0, -h[0]], [-h[1], h[0], 0]])
     scale = config.spin_inertia_kg_m2 * config.speed_rad_s  # one rotor's |h|, kg m²/s

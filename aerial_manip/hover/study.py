@@ -142,6 +142,7 @@ def _linearization_summary(hover: HoverDiagram, result: HoverLinearization) -> d
     trim = result.trim
     return dict(
         trim_converged=result.converged, equilibrium_residual=trim.residual,
+        rotor_limits_binding=list(trim.limits_binding),
         trim_position_m=hover.fuselage_state(trim.context)[3:6].tolist(),
         trim_attitude_rad=hover.fuselage_state(trim.context)[0:3].tolist(),
         num_states=int(trim.context.num_continuous_states()),

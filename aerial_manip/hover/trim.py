@@ -7,7 +7,7 @@ sweeps, the robustness study and the benchmark.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -27,6 +27,9 @@ class Trim:
     context: object
     residual: float  # max |ẋ| at the trimmed state
     iterations: int
+    # The rotor commands at their physical limits at the trim ("lift", "hub_torque"; rotor.py
+    # RotorLimits): a trim with a binding limit holds only on the limit's edge.
+    limits_binding: list[str] = field(default_factory=list)
 
     @property
     def converged(self) -> bool:
@@ -40,7 +43,7 @@ def trim_hover(hover: HoverDiagram, context=None, *, tolerance: float = 1e-10,
     Jacobian by AutoDiff, until max |ẋ| ≤ ``tolerance``.
 
     Returns the context at the equilibrium (targets and parameters as in ``context``,
-    default ``hover_context(hover)``).
+    default ``hover_context(hover)``) and which rotor limits bind there.
     """
     diagram = hover.diagram
     context = (context if context is not None else hover_context(hover)).Clone()
@@ -51,7 +54,9 @@ def trim_hover(hover: HoverDiagram, context=None, *, tolerance: float = 1e-10,
         if residual <= tolerance or iteration == max_iterations:
             break
         context.SetContinuousState(_newton_step(hover, context, xdot, residual))
-    return Trim(context=context, residual=residual, iterations=iteration)
+    rotor = hover.systems["rotor"]
+    binding = rotor.limits_binding(rotor.GetMyContextFromRoot(context))
+    return Trim(context=context, residual=residual, iterations=iteration, limits_binding=binding)
 
 
 def _newton_step(hover: HoverDiagram, context, xdot, residual) -> np.ndarray:
