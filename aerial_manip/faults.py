@@ -23,11 +23,10 @@ sample is *taken* (extra latency: at the time it is output):
 - ``vision`` only: ``occlusion`` (frames arrive, both tracking flags 0).
 
 Other targets: ``rotor`` ``saturation`` (the rotor's thrust and hub-torque limits times
-``magnitude`` in (0, 1): a degraded rotor); ``pole`` ``jam`` (the fixing holds the pole
-with ``magnitude`` N, whatever its breakaway force, while the pole is in it).
+``magnitude`` in (0, 1): a degraded rotor); ``pole`` ``jam`` (the fixing's breakaway force
+is ``magnitude`` N instead of the scene's, for the whole run: start_s 0, duration_s .inf).
 """
 
-from __future__ import annotations
 
 import math
 from dataclasses import dataclass
@@ -79,6 +78,9 @@ class FaultConfig:
         if not (isinstance(self.duration_s, (int, float)) and self.duration_s > 0.0) or math.isnan(self.duration_s):
             fail(f"{path}.duration_s", f"must be > 0 (.inf: to the end of the run), got {self.duration_s}")
         self._validate_magnitude(f"{path}.magnitude")
+        if self.target == "pole" and (self.start_s != 0.0 or math.isfinite(self.duration_s)):
+            fail(f"{path}.duration_s", "a pole jam is how the fixing holds the pole for the whole run: "
+                 "start_s 0, duration_s .inf")
 
     def _validate_magnitude(self, path: str) -> None:
         value, (meaning, unit) = self.magnitude, FAULT_KINDS[self.target][self.kind]

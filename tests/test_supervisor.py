@@ -30,7 +30,8 @@ class Driver:
     With ``follow`` the measured tcp follows the supervisor's target exactly."""
 
     def __init__(self, **config):
-        self.config = MissionConfig(**config)
+        # The inputs here are noise-free constants: no stuck-measurement check.
+        self.config = MissionConfig(**{"stuck_periods": 0, **config})
         self.supervisor = MissionSupervisor(self.config, hover_point_W=HOVER_POINT, ready_tcp_H=READY_TCP_H,
                                             X_Hm=X_Hm, insertion_depth_m=DEPTH)
         self.simulator = Simulator(self.supervisor)
@@ -125,7 +126,7 @@ def test_ports_and_initial_outputs():
     s = driver.supervisor
     assert {s.get_input_port(i).get_name() for i in range(s.num_input_ports())} == {
         "fuselage_state", "p_HT", "v_HT", "target_valid", "p_HF", "v_HF", "fixing_valid", "ee_position_m",
-        "ft_wrench"}
+        "ft_wrench", "navigation_health"}
     assert driver.phase() == "navigate"
     np.testing.assert_allclose(driver.output("position_target"), driver.supervisor.start_position())
     assert driver.output("grasp")[0] == 0.0 and driver.output("vision_enabled")[0] == 0.0
@@ -265,27 +266,67 @@ def test_every_phase_times_out_into_the_abort(phase):
     assert driver.state.reason == f"{phase}: timeout after 8 s"
 
 
-def test_losing_the_target_while_closing_in_aborts_opens_the_gripper_and_holds_position():
-    driver = Driver()
+def test_losing_the_target_while_closing_in_holds_then_aborts_opens_the_gripper_and_climbs():
+    driver = Driver(fault_hold_s=1.0, abort_climb_m=2.0)
     _to_grasp(driver)
     here = driver.inputs["fuselage_state"][3:6].copy()
+    target = driver.output("position_target")
     driver.set(target_valid=[0.0])
-    driver.advance(0.04)
-    assert driver.phase() == "abort" and driver.state.reason == "grasp: vision tracking lost"
-    driver.at(here + [0.3, 0.0, 0.0])  # drifting: the hold stays where the abort began
     driver.advance(0.5)
-    np.testing.assert_allclose(driver.output("position_target"), here, atol=1e-12)
+    assert driver.phase() == "grasp" and driver.state.hold_fault == "vision: target not tracked"
+    np.testing.assert_allclose(driver.output("position_target"), target, atol=1e-12)  # held
+    assert driver.output("grasp")[0] == 0.0
+    driver.advance(0.56)  # more than fault_hold_s without the target
+    assert driver.phase() == "abort"
+    assert driver.state.reason == "grasp: vision: target not tracked for more than 1 s"
+    assert [r["response"] for r in driver.state.responses] == ["hold", "abort"]
+    driver.at(here + [0.3, 0.0, 0.0])  # drifting: the climb starts where the abort began
+    driver.advance(20.0)
+    np.testing.assert_allclose(driver.output("position_target"), here + [0.0, 0.0, 2.0], atol=1e-12)
     assert driver.output("grasp")[0] == 0.0
     np.testing.assert_allclose(driver.output("ee_target")[:3], _H_to_m(READY_TCP_H.translation()), atol=1e-12)
 
 
-def test_losing_the_fixing_in_the_pull_aborts_and_releases_the_pole():
-    driver = Driver()
+def test_a_short_vision_loss_is_held_and_the_phase_retried():
+    driver = Driver(fault_hold_s=1.0)
+    _to_hover_close(driver)
+    driver.set(target_valid=[0.0])
+    driver.advance(0.5)
+    assert driver.phase() == "hover_close" and driver.state.hold_fault is not None
+    driver.set(target_valid=[1.0])
+    driver.advance(0.1)
+    assert driver.state.hold_fault is None
+    assert [r["response"] for r in driver.state.responses] == ["hold", "retry"]
+    driver.advance(driver.config.settle_time_s + 0.1)
+    assert driver.phase() == "grasp"
+
+
+def test_losing_the_fixing_in_the_pull_holds_then_aborts_and_releases_the_pole():
+    driver = Driver(fault_hold_s=0.5)
     _to_pull(driver)
     driver.set(fixing_valid=[0.0])
-    driver.advance(0.04)
-    assert driver.phase() == "abort" and driver.state.reason == "pull: vision lost the fixing"
+    driver.advance(0.3)
+    assert driver.phase() == "pull" and driver.state.hold_fault == "vision: fixing not tracked"
+    driver.advance(0.3)
+    assert driver.phase() == "abort" and driver.state.reason == "pull: vision: fixing not tracked for more than 0.5 s"
     assert driver.output("grasp")[0] == 0.0
+
+
+@pytest.mark.parametrize("health, name", [([0.0, 1.0, 0.0], "GPS stale"), ([0.0, 0.0, 1.0], "GPS rejected"),
+                                          ([1.0, 0.0, 0.0], "IMU stale")])
+def test_a_navigation_fault_while_holding_the_pole_aborts_at_once(health, name):
+    driver = Driver()
+    _to_pull(driver)
+    driver.set(navigation_health=health)
+    driver.advance(0.04)
+    assert driver.phase() == "abort" and driver.state.reason == f"pull: navigation: {name}"
+    assert driver.state.responses[-1]["response"] == "abort"
+
+
+def test_a_stuck_force_measurement_is_a_fault():
+    driver = Driver(stuck_periods=5)
+    driver.advance(0.2)  # the constant F/T input counts as stuck after 5 periods
+    assert driver.state.hold_fault == "ft: force measurement stuck"
 
 
 def test_an_excessive_interaction_force_aborts_the_pull():

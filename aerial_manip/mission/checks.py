@@ -268,3 +268,32 @@ def paper_checks(md, logs, phases, kin: TrueKinematics, wall: dict) -> dict:
         None if moving is None or still is None else abs(moving) >= 0.3 and abs(moving) > abs(still),
         "|corr(p, q)| of the filtered rates over grasp + pull ≥ 0.3 and larger than over the quiet hover_close")
     return checks
+
+
+# After an abort the arm counts as released when the grasp coupling carries less than this, N.
+RELEASED_FORCE_N = 1.0
+
+
+def safety(md, logs, state, divergence: str | None) -> dict:
+    """The run's ``safe`` flag from ground truth, and each of its conditions: no
+    divergence; the true helicopter within ``mission.safe_distance_m`` of its position
+    target all along; no commanded joint torque beyond the LWR's effort limit; after an
+    abort, the gripper open and the grasp carrying < RELEASED_FORCE_N at the end (the pole
+    let go of, stuck or not)."""
+    deviation = np.linalg.norm(logs["fuselage_state"][:, 3:6] - logs["position_target"], axis=1)
+    am = md.am
+    limits = np.array([am.plant.GetJointActuatorByName(j.name(), am.arm).effort_limit() for j in am.arm_joints])
+    torque_ratio = np.abs(logs["arm_torque"]) / limits
+    aborted = state.phase == "abort"
+    final_grasp_force = float(np.linalg.norm(logs["grasp_force"][-1])) if len(logs["grasp_force"]) else 0.0
+    released = (not aborted) or (logs["grasp_command"][-1, 0] == 0.0 and final_grasp_force < RELEASED_FORCE_N)
+    checks = dict(
+        no_divergence=divergence is None,
+        max_distance_to_target_m=float(deviation.max()) if deviation.size else 0.0,
+        within_distance=bool(deviation.size == 0 or deviation.max() <= md.mission.mission.safe_distance_m),
+        safe_distance_m=md.mission.mission.safe_distance_m,
+        max_joint_torque_ratio=float(torque_ratio.max()) if torque_ratio.size else 0.0,
+        joint_torques_within_limits=bool(torque_ratio.size == 0 or torque_ratio.max() <= 1.0 + 1e-9),
+        arm_released_after_abort=bool(released), final_grasp_force_N=final_grasp_force)
+    safe = checks["no_divergence"] and checks["within_distance"] and checks["joint_torques_within_limits"] and released
+    return dict(safe=bool(safe), safety=checks)

@@ -22,6 +22,7 @@ from ..closed_loop import ArmSystems, HelicopterSystems, add_arm_controller, add
 from ..config import ConfigError, Scenario, coupled
 from ..disturbances import FuselageGust
 from ..environment import GraspCoupling, PoleGraspPoint, PoleJam
+from ..faults import fault_windows
 from ..plant import AerialManipulator, add_aerial_manipulator
 from ..sensors.estimation import NavigationFilter, TargetTracker
 from ..sensors.ideal import add_ft_sensor
@@ -75,11 +76,13 @@ def _add_sensors(builder: DiagramBuilder, am: AerialManipulator, mission: Missio
     """The realistic sensors on the true signals, and the navigation filter on them."""
     sensors, add, plant = mission.sensors, builder.AddNamedSystem, am.plant
     gravity = mission.scenario.gravity_m_s2
-    imu = add("sensors.imu", ImuSensor(sensors.imu, seed=sensors.seed, gravity_m_s2=gravity))
-    gps = add("sensors.gps", GpsSensor(sensors.gps, seed=sensors.seed))
-    ft = add("sensors.ft", RealisticForceTorqueSensor(sensors.ft, seed=sensors.seed))
-    joints = add("sensors.joints", JointSensors(sensors.joints, seed=sensors.seed))
-    vision = add("sensors.vision", VisionTracker(sensors.vision, seed=sensors.seed))
+    # The injected faults act inside the sensor models (the consumers see measurements only).
+    faults = {name: fault_windows(mission.faults, name) for name in ("imu", "gps", "ft", "joints", "vision")}
+    imu = add("sensors.imu", ImuSensor(sensors.imu, seed=sensors.seed, gravity_m_s2=gravity, faults=faults["imu"]))
+    gps = add("sensors.gps", GpsSensor(sensors.gps, seed=sensors.seed, faults=faults["gps"]))
+    ft = add("sensors.ft", RealisticForceTorqueSensor(sensors.ft, seed=sensors.seed, faults=faults["ft"]))
+    joints = add("sensors.joints", JointSensors(sensors.joints, seed=sensors.seed, faults=faults["joints"]))
+    vision = add("sensors.vision", VisionTracker(sensors.vision, seed=sensors.seed, faults=faults["vision"]))
     navigation = add("sensors.navigation_filter", NavigationFilter(mission.estimator, imu=sensors.imu, gps=sensors.gps,
                                                                    gravity_m_s2=gravity))
     for sensor in (imu, gps):
@@ -153,6 +156,8 @@ def mission_scenario(mission: MissionScenario) -> Scenario:
     (normal along W up expressed in m at a level hover, so the pull pushes into it;
     ``wall_clearance_m`` beyond where the pole leaves its fixing)."""
     scenario = coupled(mission.scenario)
+    for jam in fault_windows(mission.faults, "pole"):  # a pole jammed far beyond its breakaway force
+        scenario.scene.breakaway_force_N = jam.magnitude
     if not mission.mission.wall_from_mission:
         return scenario
     builder = DiagramBuilder()
@@ -195,7 +200,8 @@ def make_mission_diagram(mission: MissionScenario, *, meshcat=None) -> MissionDi
         forces.append(gust.get_output_port())
     helicopter = add_helicopter(builder, am, scenario, ft_wrench=sensors.ft.GetOutputPort("wrench"),
                                 fuselage_state=sensors.fuselage_state(), arm_state=sensors.arm_state.get_output_port(),
-                                rates=rates, extra_forces=forces, time_step=time_step)
+                                rates=rates, extra_forces=forces, time_step=time_step,
+                                rotor_limit_windows=fault_windows(mission.faults, "rotor"))
     arm = add_arm_controller(builder, am, scenario, arm_state=sensors.arm_state.get_output_port(),
                              fuselage_state=sensors.fuselage_state(), rate_hz=rates.arm_hz, time_step=time_step)
     builder.Connect(arm.torque, sensors.joints.GetInputPort("arm_torque"))
@@ -214,7 +220,8 @@ def make_mission_diagram(mission: MissionScenario, *, meshcat=None) -> MissionDi
                        ("p_HF", tracker.GetOutputPort("p_HF")), ("v_HF", tracker.GetOutputPort("v_HF")),
                        ("fixing_valid", tracker.GetOutputPort("fixing_valid")),
                        ("ee_position_m", arm.controller.GetOutputPort("ee_position_m")),
-                       ("ft_wrench", sensors.ft.GetOutputPort("wrench"))):
+                       ("ft_wrench", sensors.ft.GetOutputPort("wrench")),
+                       ("navigation_health", sensors.navigation.GetOutputPort("health"))):
         builder.Connect(port, supervisor.GetInputPort(name))
     builder.Connect(supervisor.GetOutputPort("position_target"), helicopter.position.GetInputPort("position_target"))
     if scenario.impedance.mode != "yaw_axis":
@@ -227,7 +234,8 @@ def make_mission_diagram(mission: MissionScenario, *, meshcat=None) -> MissionDi
     systems = dict(imu=sensors.imu, gps=sensors.gps, ft=sensors.ft, ft_ideal=ft_ideal, joints=sensors.joints,
                    vision=sensors.vision, navigation=sensors.navigation, tracker=tracker, jam=jam, grasp=grasp,
                    grasp_point=grasp_point)
-    loggers, log_periods = _add_loggers(builder, am, sensors, tracker, arm, supervisor, ft_ideal, grasp, grasp_point)
+    loggers, log_periods = _add_loggers(builder, am, sensors, tracker, arm, supervisor, ft_ideal, grasp, grasp_point,
+                                        helicopter.rotor)
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
         MeshcatVisualizer.AddToBuilder(builder, am.scene_graph, meshcat, MeshcatVisualizerParams(publish_period=0.04))
@@ -237,7 +245,8 @@ def make_mission_diagram(mission: MissionScenario, *, meshcat=None) -> MissionDi
                           systems=systems, loggers=loggers, log_periods=log_periods, mission=mission, scenario=scenario)
 
 
-def _add_loggers(builder, am, sensors: _Sensors, tracker, arm, supervisor, ft_ideal, grasp, grasp_point) -> dict:
+def _add_loggers(builder, am, sensors: _Sensors, tracker, arm, supervisor, ft_ideal, grasp, grasp_point,
+                 rotor) -> dict:
     """Every logged signal: the truth (``*_true`` or the plant's states), the sensors and
     the estimates, the commands."""
     plant = am.plant
@@ -255,7 +264,9 @@ def _add_loggers(builder, am, sensors: _Sensors, tracker, arm, supervisor, ft_id
         p_HT_estimated=tracker.GetOutputPort("p_HT"), target_valid=tracker.GetOutputPort("valid"),
         p_HF_estimated=tracker.GetOutputPort("p_HF"), fixing_valid=tracker.GetOutputPort("fixing_valid"),
         tracking=sensors.vision.GetOutputPort("tracking"),
-        position_target=supervisor.GetOutputPort("position_target"))
+        position_target=supervisor.GetOutputPort("position_target"),
+        navigation_health=sensors.navigation.GetOutputPort("health"),
+        rotor_saturation=rotor.GetOutputPort("saturation"))
     ports = {name: (port, LOG_PERIOD_S) for name, port in periodic.items()}
     ports["arm_torque"] = (arm.torque, LOG_TORQUE_PERIOD_S)
     ports["estimator_covariance"] = (sensors.navigation.GetOutputPort("covariance"), LOG_COVARIANCE_PERIOD_S)

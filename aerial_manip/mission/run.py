@@ -14,7 +14,8 @@ from pydrake.systems.framework import EventStatus
 
 from ..plotting import plot_mission
 from ..safety import Envelope, envelope_violation
-from .checks import TrueKinematics, estimator_metrics, paper_checks, phase_mask, rms, tracking_metrics, wall_metrics
+from .checks import (TrueKinematics, estimator_metrics, paper_checks, phase_mask, rms, safety, tracking_metrics,
+                     wall_metrics)
 from .diagram import LOG_PERIOD_S, MissionDiagram, make_mission_diagram
 from .scenario import MissionScenario
 from .supervisor import SupervisorState
@@ -153,6 +154,9 @@ def mission_summary(md: MissionDiagram, run: MissionRun, kin: TrueKinematics | N
         cog_deviation_estimated_rms_m=rms(logs["cog_distance_estimated"][:, 0], working),
         estimator=estimator_metrics(logs, phases), **wall, paper_checks=paper_checks(md, logs, phases, kin, wall),
         abort_reason=state.reason, divergence=run.divergence,
+        # Injected faults, the supervisor's responses, and the verdict from ground truth.
+        faults=[fault.describe() for fault in md.mission.faults], fault_responses=list(state.responses),
+        **safety(md, logs, state, run.divergence),
         sim_time_s=float(run.sim_time_s), wall_time_s=float(run.wall_time_s),
         real_time_factor=float(run.sim_time_s / run.wall_time_s) if run.wall_time_s > 0 else None,
         seed=int(md.mission.sensors.seed), airframe=md.mission.scenario.airframe.name,

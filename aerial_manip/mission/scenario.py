@@ -8,6 +8,7 @@ schema=MissionScenario)``).
 from dataclasses import dataclass, field
 
 from ..config import ControllerRates, Scenario, check_finite_vector, check_positive, fail
+from ..faults import FaultConfig, validate_faults
 from ..sensors.estimation import NavigationFilterConfig, TargetTrackerConfig
 from ..sensors.realistic import SensorsConfig
 
@@ -64,6 +65,19 @@ class MissionConfig:
     phase_timeout_s: float = 40.0
     # Supervisor period, s.
     period_s: float = 0.02
+    # Fault responses (README "Faults and safety"): a fault seen in the measurements (the
+    # navigation filter's health, vision lost, a stuck F/T or tcp measurement) holds the
+    # helicopter's and the arm's targets; cleared within fault_hold_s the phase is retried,
+    # else the mission aborts (gripper opened, arm folded, climb of abort_climb_m). A
+    # navigation or F/T fault while the arm holds the pole aborts at once.
+    fault_hold_s: float = 2.0
+    abort_climb_m: float = 2.0
+    # A measurement bit-identical over this many supervisor periods is stuck (a sensor
+    # with noise never repeats exactly; 0: no such check, for noise-free inputs).
+    stuck_periods: int = 10
+    # The run is safe (summary "safe") only with the true helicopter within this of its
+    # position target all along, m.
+    safe_distance_m: float = 1.0
 
     def validate(self, path: str = "mission") -> None:
         for name in ("start_offset_m", "area_offset_m"):
@@ -75,6 +89,11 @@ class MissionConfig:
                      "grasp_tolerance_m", "settle_time_s", "max_interaction_force_N", "phase_timeout_s",
                      "period_s", "gripper_close_s", "extraction_margin_m", "release_force_N", "release_time_s"):
             check_positive(f"{path}.{name}", getattr(self, name))
+        for name in ("fault_hold_s", "safe_distance_m"):
+            check_positive(f"{path}.{name}", getattr(self, name))
+        check_positive(f"{path}.abort_climb_m", self.abort_climb_m, allow_zero=True)
+        if isinstance(self.stuck_periods, bool) or not isinstance(self.stuck_periods, int) or self.stuck_periods < 0:
+            fail(f"{path}.stuck_periods", f"must be an integer >= 0, got {self.stuck_periods!r}")
 
 
 @dataclass
@@ -95,6 +114,9 @@ class MissionScenario:
     # or 0: a continuous plant with a fixed RK2 step of the joint sensors' period (the
     # flapping rotor needs it). The joint sensors' period must be a whole number of steps.
     plant_time_step_s: float = 0.001
+    # Injected faults (aerial_manip/faults.py; README "Faults and safety"): each a target,
+    # kind, start_s, duration_s and magnitude; empty: none.
+    faults: list[FaultConfig] = field(default_factory=list)
 
     def validate(self) -> "MissionScenario":
         self.scenario.validate("scenario")
@@ -112,6 +134,7 @@ class MissionScenario:
         self.tracker.validate("tracker")
         check_positive("duration_s", self.duration_s)
         self._validate_time_step()
+        validate_faults(self.faults, "faults")
         return self
 
     def _validate_time_step(self) -> None:

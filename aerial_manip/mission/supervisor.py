@@ -75,6 +75,16 @@ class SupervisorState:
     reason: str | None = None
     grasped: bool = False
     extracted: bool = False
+    # Fault handling: the fault being held for and since when (None: no hold); every
+    # response so far as {t, phase, fault, response} (hold, retry, abort); the last F/T
+    # force and tcp readings and for how many periods each has not changed.
+    hold_fault: str | None = None
+    hold_since: float | None = None
+    responses: list = field(default_factory=list)
+    last_ft: np.ndarray | None = None
+    last_tcp: np.ndarray | None = None
+    ft_unchanged: int = 0
+    tcp_unchanged: int = 0
 
 
 def move_toward(current, goal, step: float) -> np.ndarray:
@@ -100,6 +110,10 @@ class _Measured:
     # The measured tcp in m (m), and the F/T interaction force (N).
     p_mE: np.ndarray
     interaction_N: float
+    # The F/T force as measured, N, in m.
+    ft_force: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    # The navigation filter's health: [IMU stale, GPS stale, GPS rejected] (0/1).
+    navigation_health: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     @property
     def position(self) -> np.ndarray:
@@ -120,7 +134,9 @@ class MissionSupervisor(LeafSystem):
     Inputs (measurements and estimates only): ``fuselage_state`` (12, the navigation
     filter's), ``p_HT`` / ``v_HT`` / ``target_valid`` (the target tracker's grasp point
     in H) and ``p_HF`` / ``v_HF`` / ``fixing_valid`` (its fixing's top), ``ee_position_m``
-    (3, the tcp in m from the joint sensors), ``ft_wrench`` (6, the F/T sensor). Outputs: ``position_target`` (3, W), ``yaw_target`` (1),
+    (3, the tcp in m from the joint sensors), ``ft_wrench`` (6, the F/T sensor),
+    ``navigation_health`` (3, the filter's [IMU stale, GPS stale, GPS rejected]; unconnected:
+    healthy). Outputs: ``position_target`` (3, W), ``yaw_target`` (1),
     ``ee_target`` (12, in the arm base frame m: the impedance controller runs with
     ``target_frame: base``), ``grasp`` (1), ``vision_enabled`` (1), ``phase`` (1, index
     in PHASES). The abstract state is a ``SupervisorState`` (``supervisor.state(context)``).
@@ -135,6 +151,17 @@ class MissionSupervisor(LeafSystem):
     ``insertion_depth_m + extraction_margin_m`` (measured: joints, vision) and the
     interaction force has stayed below ``release_force_N`` for ``release_time_s``.
 
+    **Faults** (seen only in the measurements): *navigation* (the filter's health flags),
+    *vision* (the target, or in the pull the fixing, not tracked where the phase needs
+    it), *ft* / *joints* (the F/T force / the measured tcp bit-identical for
+    ``stuck_periods``: frozen, dropped out or saturated). Responses, each recorded in
+    ``SupervisorState.responses``: **hold** (the helicopter's target and the phase's
+    progress frozen, a closing gripper reopened); **retry** (the fault cleared within
+    ``fault_hold_s``: the phase resumes, its settling restarted); **abort** (held longer,
+    or a navigation or F/T fault while the gripper is closed on the pole, or a timeout or
+    excessive force): the gripper opens, the arm folds to its ready pose and the
+    helicopter climbs ``abort_climb_m`` from where it was.
+
     .. pydrake_system::
 
         name: MissionSupervisor
@@ -148,6 +175,7 @@ class MissionSupervisor(LeafSystem):
         - fixing_valid
         - ee_position_m
         - ft_wrench
+        - navigation_health
         output_ports:
         - position_target
         - yaw_target
@@ -169,7 +197,7 @@ class MissionSupervisor(LeafSystem):
         self._depth = insertion_depth_m
         self._yaw = yaw
         ports = dict(fuselage_state=FUSELAGE_STATE_SIZE, p_HT=3, v_HT=3, target_valid=1, p_HF=3, v_HF=3,
-                     fixing_valid=1, ee_position_m=3, ft_wrench=6)
+                     fixing_valid=1, ee_position_m=3, ft_wrench=6, navigation_health=3)
         self._in = {name: self.DeclareVectorInputPort(name, size) for name, size in ports.items()}
         initial = SupervisorState(heli_target=self.start_position())
         self._state_index = self.DeclareAbstractState(AbstractValue.Make(initial))
@@ -229,7 +257,8 @@ class MissionSupervisor(LeafSystem):
             output.SetFromVector(self._relative_target_m(x, self._in["p_HT"].Eval(context),
                                                          self._in["v_HT"].Eval(context), s.reach_offset_W))
         elif s.phase == "pull" and s.pull_offset_W is not None:
-            rate = _UP_W * (self._c.pull_speed_m_s if s.pull_travel_m < self._c.pull_height_m else 0.0)
+            pulling = s.pull_travel_m < self._c.pull_height_m and s.hold_fault is None
+            rate = _UP_W * (self._c.pull_speed_m_s if pulling else 0.0)
             output.SetFromVector(self._relative_target_m(x, self._in["p_HF"].Eval(context),
                                                          self._in["v_HF"].Eval(context), self._pull_offset_W(s), rate))
         elif s.ee_target_m is not None and s.phase not in ("abort",):
@@ -250,25 +279,84 @@ class MissionSupervisor(LeafSystem):
                          p_HF=self._in["p_HF"].Eval(context).copy(),
                          fixing_tracking=self._in["fixing_valid"].Eval(context)[0] > 0.5,
                          p_mE=self._in["ee_position_m"].Eval(context).copy(),
-                         interaction_N=float(np.linalg.norm(force_m - s.ft_baseline)))
+                         interaction_N=float(np.linalg.norm(force_m - s.ft_baseline)), ft_force=force_m.copy(),
+                         navigation_health=(self._in["navigation_health"].Eval(context).copy()
+                                            if self._in["navigation_health"].HasValue(context) else np.zeros(3)))
 
     def _update(self, context, state):
         s = copy.deepcopy(self.state(context))
         m = self._measure(context, s)
         if s.phase in ("grasp", "pull"):
             s.max_force = max(s.max_force, m.interaction_N)
+        self._count_unchanged(s, m)
         self._check_guards(s, m)
-        getattr(self, f"_phase_{s.phase}")(s, m)
+        if not self._respond_to_faults(s, m):
+            getattr(self, f"_phase_{s.phase}")(s, m)
         s.last_heli_target = s.heli_target.copy()
         state.get_mutable_abstract_state(int(self._state_index)).set_value(s)
 
     @staticmethod
-    def _go(s: SupervisorState, t: float, phase: str, reason: str | None = None) -> None:
+    def _go(s: SupervisorState, t: float, phase: str, reason: str | None = None, fault: str | None = None) -> None:
+        if phase == "abort":
+            s.responses.append(dict(t=float(t), phase=s.phase, fault=fault or "guard", response="abort",
+                                    reason=reason))
+            s.hold_fault = s.hold_since = None
         s.log[-1][2] = t
         s.log.append([phase, t, None])
         s.phase, s.t_phase, s.settled_since = phase, t, None
         if reason:
             s.reason = reason
+
+    # -- faults -------------------------------------------------------------------------
+    def _count_unchanged(self, s: SupervisorState, m: _Measured) -> None:
+        force = m.ft_force
+        s.ft_unchanged = s.ft_unchanged + 1 if s.last_ft is not None and np.array_equal(force, s.last_ft) else 0
+        s.tcp_unchanged = s.tcp_unchanged + 1 if s.last_tcp is not None and np.array_equal(m.p_mE, s.last_tcp) else 0
+        s.last_ft, s.last_tcp = force.copy(), m.p_mE.copy()
+
+    def faults_seen(self, s: SupervisorState, m: _Measured) -> list[str]:
+        """The fault classes the measurements show now (see the class docstring)."""
+        seen, n = [], self._c.stuck_periods
+        names = ("IMU stale", "GPS stale", "GPS rejected")
+        bad = [name for name, flag in zip(names, m.navigation_health) if flag > 0.5]
+        if bad:
+            seen.append("navigation: " + ", ".join(bad))
+        if (s.phase in ("approach", "hover_close", "grasp") and not m.tracking) or (
+                s.phase == "pull" and not m.fixing_tracking):
+            seen.append("vision: " + ("fixing" if s.phase == "pull" else "target") + " not tracked")
+        if n and s.ft_unchanged >= n:
+            seen.append("ft: force measurement stuck")
+        if n and s.tcp_unchanged >= n:
+            seen.append("joints: tcp measurement stuck")
+        return seen
+
+    def _respond_to_faults(self, s: SupervisorState, m: _Measured) -> bool:
+        """Hold, retry or abort for the faults seen; True while holding (the phase's own
+        logic then waits)."""
+        if s.phase in ("done", "abort"):
+            return False
+        seen = self.faults_seen(s, m)
+        if not seen:
+            if s.hold_fault is not None:
+                s.responses.append(dict(t=m.time, phase=s.phase, fault=s.hold_fault, response="retry"))
+                s.hold_fault = s.hold_since = None
+                s.settled_since = None
+            return False
+        fault = seen[0]
+        attached = s.phase == "pull" or (s.phase == "grasp" and s.grasp > 0.0)
+        if attached and fault.split(":")[0] in ("navigation", "ft"):
+            self._go(s, m.time, "abort", f"{s.phase}: {fault}", fault=fault)
+            return False
+        if s.hold_fault is None:
+            s.hold_fault, s.hold_since = fault, m.time
+            s.responses.append(dict(t=m.time, phase=s.phase, fault=fault, response="hold"))
+        if s.phase == "grasp" and s.grasp < 1.0:
+            s.grasp = 0.0  # not closing on a point that cannot be seen or trusted
+        if m.time - s.hold_since > self._c.fault_hold_s:
+            self._go(s, m.time, "abort", f"{s.phase}: {fault} for more than {self._c.fault_hold_s:g} s", fault=fault)
+            return False
+        s.t_phase += self._c.period_s  # a hold does not count against the phase's timeout
+        return True
 
     def _arrived(self, m: _Measured, goal) -> bool:
         c = self._c
@@ -281,13 +369,9 @@ class MissionSupervisor(LeafSystem):
             return
         if m.time - s.t_phase > c.phase_timeout_s:
             self._go(s, m.time, "abort", f"{phase}: timeout after {c.phase_timeout_s:.0f} s")
-        elif phase in ("approach", "hover_close", "grasp") and not m.tracking:
-            self._go(s, m.time, "abort", f"{phase}: vision tracking lost")
-        elif phase == "pull" and not m.fixing_tracking:
-            self._go(s, m.time, "abort", "pull: vision lost the fixing")
         elif phase in ("grasp", "pull") and m.interaction_N > c.max_interaction_force_N:
             self._go(s, m.time, "abort", f"{phase}: interaction force {m.interaction_N:.0f} N > "
-                                         f"{c.max_interaction_force_N:.0f} N")
+                                         f"{c.max_interaction_force_N:.0f} N", fault="interaction_force")
 
     def _phase_navigate(self, s: SupervisorState, m: _Measured) -> None:
         c = self._c
@@ -375,10 +459,11 @@ class MissionSupervisor(LeafSystem):
             self._go(s, m.time, "done")
 
     def _phase_abort(self, s: SupervisorState, m: _Measured) -> None:
+        # Release, fold (the ee_target output is the ready pose in abort), climb away.
         s.grasp = 0.0
         if s.abort_hold is None:
-            s.abort_hold = m.position.copy()
-        s.heli_target = s.abort_hold
+            s.abort_hold = m.position + np.array([0.0, 0.0, self._c.abort_climb_m])
+        s.heli_target = move_toward(s.heli_target, s.abort_hold, self._c.approach_speed_m_s * self._c.period_s)
 
     def _phase_done(self, s: SupervisorState, m: _Measured) -> None:
         pass

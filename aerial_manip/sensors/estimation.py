@@ -54,12 +54,20 @@ class NavigationFilterConfig:
     # Use the AHRS attitude (its roll-pitch-yaw output) as a measurement at every IMU
     # sample; without it, yaw is unobservable in a still hover.
     attitude_measurement: bool = True
+    # Health: a sensor with no new sample for this many of its periods (beyond its
+    # latency) is stale, and the filter propagates on what it has (the held IMU sample
+    # predicts the output; no GPS fix corrects it). A sample bit-identical to the last one
+    # counts as no sample: a sensor with noise never repeats exactly (a frozen sensor does).
+    stale_periods: float = 3.0
+    # GPS innovation gate: a fix whose normalised innovation squared exceeds this χ²(6)
+    # value is rejected (27.9: probability 1e-4 for a consistent fix).
+    gps_gate_chi2: float = 27.9
 
     def validate(self, path: str = "estimator") -> None:
         for name in ("gyro_bias_walk_rad_s_sqrt_s", "accel_bias_walk_m_s2_sqrt_s"):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
         for name in ("process_noise_scale", "initial_position_std_m", "initial_velocity_std_m_s",
-                     "initial_attitude_std_rad"):
+                     "initial_attitude_std_rad", "stale_periods", "gps_gate_chi2"):
             check_positive(f"{path}.{name}", getattr(self, name))
 
 
@@ -92,7 +100,12 @@ class NavigationFilter(LeafSystem):
     from its IMU sample time to the current time with the last ω and f (the IMU's
     latency removed); ``covariance`` (225): P of δx (row-major, ERROR_STATE_NAMES);
     ``biases`` (6): [b_g; b_a]. The state waits for the first IMU and GPS samples (its
-    outputs until then are the raw samples).
+    outputs until then are the raw samples). ``health`` (3, 0/1): [IMU stale, GPS stale,
+    GPS rejected]: no new (not bit-identical) sample for ``stale_periods`` periods beyond
+    the sensor's latency, and the last GPS fix failed the χ² gate (NIS =
+    rᵀ S⁻¹ r > ``gps_gate_chi2``; a rejected fix is not applied). While a sensor is stale
+    the filter propagates on the rest; a fix older than the history (an extra latency) is
+    dropped, so the GPS then counts as stale.
 
     .. pydrake_system::
 
@@ -109,6 +122,7 @@ class NavigationFilter(LeafSystem):
         - fuselage_state
         - covariance
         - biases
+        - health
     """
 
     def __init__(self, config: NavigationFilterConfig | None = None, *, imu: ImuConfig | None = None,
@@ -133,8 +147,11 @@ class NavigationFilter(LeafSystem):
         ports = dict(imu_attitude=3, imu_body_rates=3, imu_specific_force=3, imu_sample_time=1, gps_position=3,
                      gps_velocity=3, gps_sample_time=1)
         self._in = {name: self.DeclareVectorInputPort(name, size) for name, size in ports.items()}
-        # [initialised, last IMU time, last GPS time, entries in the history]
-        self._status_index = self.DeclareDiscreteState(4)
+        # [initialised, last IMU time, last GPS time, entries in the history, last fix
+        # rejected (0/1), last fix applied or rejected at (s)]; the last GPS values (6).
+        self._status_index = self.DeclareDiscreteState(6)
+        self._last_gps_index = self.DeclareDiscreteState(6)
+        self._gps_period_s = 1.0 / self._gps.rate_hz
         # The history, newest first: entry i = [nominal (22), P (225), IMU sample (9)].
         self._entry_size = N_NOMINAL + N_ERROR * N_ERROR + N_IMU
         self._history_index = self.DeclareDiscreteState(self._history * self._entry_size)
@@ -145,6 +162,7 @@ class NavigationFilter(LeafSystem):
         self.DeclareVectorOutputPort("covariance", N_ERROR * N_ERROR, self._calc_covariance,
                                      prerequisites_of_calc=state)
         self.DeclareVectorOutputPort("biases", 6, self._calc_biases, prerequisites_of_calc=state)
+        self.DeclareVectorOutputPort("health", 3, self._calc_health, prerequisites_of_calc=state | {self.time_ticket()})
 
     @property
     def config(self) -> NavigationFilterConfig:
@@ -181,7 +199,11 @@ class NavigationFilter(LeafSystem):
         entries = np.tile(self._pack(nominal, self._P0, imu), (self._history, 1))
         state.get_mutable_vector(self._history_index).SetFromVector(entries.ravel())
         gps_time = float(self._in["gps_sample_time"].Eval(context)[0])
-        state.get_mutable_vector(self._status_index).SetFromVector([1.0, t, gps_time, 1.0])
+        state.get_mutable_vector(self._status_index).SetFromVector([1.0, t, gps_time, 1.0, 0.0, gps_time])
+        state.get_mutable_vector(self._last_gps_index).SetFromVector(self._gps_sample(context))
+
+    def _gps_sample(self, context) -> np.ndarray:
+        return np.concatenate([self._in["gps_position"].Eval(context), self._in["gps_velocity"].Eval(context)])
 
     def _on_update(self, context, state):
         status = state.get_vector(self._status_index).CopyToVector()
@@ -190,9 +212,9 @@ class NavigationFilter(LeafSystem):
             return
         entries = self._entries(state).copy()
         imu_time = float(self._in["imu_sample_time"].Eval(context)[0])
-        if imu_time > status[1] + 1e-9:
+        imu = self._imu_sample(context)
+        if imu_time > status[1] + 1e-9 and not np.array_equal(imu, self._unpack(entries[0])[2]):
             nominal, P, previous = self._unpack(entries[0])
-            imu = self._imu_sample(context)
             nominal, P = self.propagate(nominal, P, previous, imu, imu_time - nominal[0])
             if self._config.attitude_measurement:
                 nominal, P = self.attitude_update(nominal, P, imu[6:9])
@@ -200,22 +222,29 @@ class NavigationFilter(LeafSystem):
             status[1] = imu_time
             status[3] = min(status[3] + 1, self._history)
         gps_time = float(self._in["gps_sample_time"].Eval(context)[0])
-        if gps_time > status[2] + 1e-9:
-            entries = self._gps_update(entries, int(status[3]), gps_time, self._in["gps_position"].Eval(context),
-                                       self._in["gps_velocity"].Eval(context))
+        gps = self._gps_sample(context)
+        last_gps = state.get_vector(self._last_gps_index).CopyToVector()
+        if gps_time > status[2] + 1e-9 and not np.array_equal(gps, last_gps):
+            entries, outcome = self._gps_update(entries, int(status[3]), gps_time, gps[0:3], gps[3:6])
             status[2] = gps_time
+            if outcome is not None:  # applied or rejected (not dropped as too old)
+                status[4], status[5] = float(outcome == "rejected"), gps_time
+            state.get_mutable_vector(self._last_gps_index).SetFromVector(gps)
         state.get_mutable_vector(self._history_index).SetFromVector(entries.ravel())
         state.get_mutable_vector(self._status_index).SetFromVector(status)
 
-    def _gps_update(self, entries, filled: int, gps_time: float, position, velocity) -> np.ndarray:
+    def _gps_update(self, entries, filled: int, gps_time: float, position, velocity):
         """Applies a GPS fix at its sample time within the history and propagates the
-        entries after it again; a fix older than the history is dropped."""
+        entries after it again: (entries, "applied"); a fix that fails the gate:
+        (entries, "rejected"); one older than the history is dropped: (entries, None)."""
         times = entries[:filled, 0]
         matches = np.nonzero(np.abs(times - gps_time) < 1e-6)[0]
         if matches.size == 0:
-            return entries
+            return entries, None
         j = int(matches[0])
         nominal, P, imu = self._unpack(entries[j])
+        if self.gps_nis(nominal, P, position, velocity) > self._config.gps_gate_chi2:
+            return entries, "rejected"
         nominal, P = self.gps_update(nominal, P, position, velocity)
         entries[j] = self._pack(nominal, P, imu)
         for i in range(j - 1, -1, -1):  # newer entries, oldest first
@@ -226,7 +255,7 @@ class NavigationFilter(LeafSystem):
                 nominal, P = self.attitude_update(nominal, P, imu_i[6:9])
             entries[i] = self._pack(nominal, P, imu_i)
             imu = imu_i
-        return entries
+        return entries, "applied"
 
     # -- the filter's maths (pure functions of their arguments) ---------------------------
     def propagate(self, nominal, P, imu_previous, imu, dt: float):
@@ -271,12 +300,21 @@ class NavigationFilter(LeafSystem):
         nominal[16:22] += dx[9:15]
         return nominal, 0.5 * (P + P.T)
 
-    def gps_update(self, nominal, P, position, velocity):
+    @staticmethod
+    def _gps_model(nominal, position, velocity):
         H = np.zeros((6, N_ERROR))
         H[0:3, _P] = np.eye(3)
         H[3:6, _V] = np.eye(3)
-        residual = np.concatenate([position - nominal[1:4], velocity - nominal[4:7]])
+        return H, np.concatenate([position - nominal[1:4], velocity - nominal[4:7]])
+
+    def gps_update(self, nominal, P, position, velocity):
+        H, residual = self._gps_model(nominal, position, velocity)
         return self._correct(nominal, P, H, residual, self._R_gps)
+
+    def gps_nis(self, nominal, P, position, velocity) -> float:
+        """The fix's normalised innovation squared rᵀ (H P Hᵀ + R)⁻¹ r (χ²(6) when consistent)."""
+        H, residual = self._gps_model(nominal, position, velocity)
+        return float(residual @ np.linalg.solve(H @ P @ H.T + self._R_gps, residual))
 
     def attitude_update(self, nominal, P, rpy_measured):
         R = nominal[7:16].reshape(3, 3)
@@ -316,6 +354,19 @@ class NavigationFilter(LeafSystem):
 
     def _calc_biases(self, context, output):
         output.SetFromVector(self.estimate(context)[0][16:22])
+
+    def health(self, context) -> np.ndarray:
+        """[IMU stale, GPS stale, GPS rejected] (0/1) in this system's ``context``."""
+        status = context.get_discrete_state(self._status_index).CopyToVector()
+        if status[0] < 0.5:
+            return np.zeros(3)
+        t, n = context.get_time(), self._config.stale_periods
+        imu_stale = t - status[1] > self._imu.latency_s + n * self._period_s + 1e-9
+        gps_stale = t - status[5] > self._gps.latency_s + n * self._gps_period_s + 1e-9
+        return np.array([float(imu_stale), float(gps_stale), float(status[4] > 0.5)])
+
+    def _calc_health(self, context, output):
+        output.SetFromVector(self.health(context))
 
 
 @dataclass

@@ -31,6 +31,15 @@ with ``[seed, crc32(sensor), k // block]``. The same seed gives bit-identical
 outputs (for the same NumPy), whatever else the diagram contains and however
 often a context is re-simulated; different seeds differ. Two instances of one
 sensor class with the same seed draw the same noise; give them different seeds.
+
+**Faults** (``faults``: ``faults.FaultWindow`` s, from a mission file's ``faults:``; the
+kinds in ``aerial_manip/faults.py``) act on the outputs, so that every consumer sees them
+only as measurements: a *dropout* writes nothing (outputs and ``sample_time`` held), a
+*freeze* holds the outputs while ``sample_time`` advances, a *bias* adds a step and a
+*drift* a ramp to the primary channel, a *noise* burst scales the noise draw, a
+*saturation* clips the primary channel, an *occlusion* clears the vision flags, all judged
+at the time the sample was taken; an extra *latency* outputs the sample taken whole
+periods earlier (the buffer is deeper by that many samples), judged at output time.
 """
 
 import copy
@@ -42,6 +51,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from ..config import check_finite_vector, check_positive, fail
+from ..faults import FaultWindow
 from ..frames import ARM_STATE_SIZE, FUSELAGE_STATE_SIZE, NUM_ARM_JOINTS, body_rates, rotation_WH, rpy_from_rotation
 
 __all__ = [
@@ -294,8 +304,12 @@ class _SampledSensor(LeafSystem):
     outputs was taken, so that a consumer knows a new sample from a held one and its age.
     """
 
+    # The primary channel that a bias, drift or saturation fault acts on: (output, slice).
+    _FAULT_CHANNELS: tuple = ()
+
     def __init__(self, *, rate_hz: float, latency_s: float, sample_size: int,
-                 outputs: dict[str, int], noise_size: int, seed: int, stream: str):
+                 outputs: dict[str, int], noise_size: int, seed: int, stream: str,
+                 faults: tuple[FaultWindow, ...] = ()):
         LeafSystem.__init__(self)
         _check_seed("seed", seed)
         self._period_s = 1.0 / rate_hz
@@ -303,7 +317,12 @@ class _SampledSensor(LeafSystem):
         self._delay_samples, self._output_offset_s = split_latency(latency_s, self._period_s)
         self._sample_size = sample_size
         self._noise = _GaussianStream(seed, stream, noise_size)
-        depth = self._delay_samples + 1
+        self._faults = tuple(faults)
+        # Extra latency faults: whole periods (rounded up), the buffer that much deeper.
+        self._latency_faults = [(w, math.ceil(w.magnitude / self._period_s - 1e-9)) for w in self._faults
+                                if w.kind == "latency"]
+        depth = self._delay_samples + 1 + max([n for _, n in self._latency_faults], default=0)
+        self._depth = depth
         # Newest sample first: buffer[i] is the sample taken i periods before the latest,
         # each [sample; its time].
         self._buffer_index = self.DeclareDiscreteState(depth * (sample_size + 1))
@@ -344,20 +363,19 @@ class _SampledSensor(LeafSystem):
     # Events.
     def _on_initialize(self, context, state):
         sample = self._condition(self._measure(context), state, first=True)
-        depth = self._delay_samples + 1
         entry = np.append(sample, context.get_time())
-        state.get_mutable_vector(self._buffer_index).SetFromVector(np.tile(entry, depth))
-        self._write_output(state)
+        state.get_mutable_vector(self._buffer_index).SetFromVector(np.tile(entry, self._depth))
+        self._write_output(state, context.get_time())
 
     def _on_sample(self, context, state):
         self._push(context, state)
 
     def _on_output(self, context, state):
-        self._write_output(state)
+        self._write_output(state, context.get_time())
 
     def _on_sample_and_output(self, context, state):
         self._push(context, state)
-        self._write_output(state)
+        self._write_output(state, context.get_time())
 
     def _push(self, context, state):
         sample = self._condition(self._measure(context), state, first=False)
@@ -365,16 +383,41 @@ class _SampledSensor(LeafSystem):
         old = buffer.CopyToVector()
         buffer.SetFromVector(np.concatenate([sample, [context.get_time()], old[:len(old) - self._sample_size - 1]]))
 
-    def _write_output(self, state):
+    def _write_output(self, state, t: float):
         count = state.get_mutable_vector(self._count_index)
         k = int(count.GetAtIndex(0))
-        n, size = self._delay_samples, self._sample_size + 1
+        extra = max([n for w, n in self._latency_faults if w.active(t)], default=0)
+        n, size = self._delay_samples + extra, self._sample_size + 1
         entry = state.get_vector(self._buffer_index).CopyToVector()[n * size:(n + 1) * size]
         delayed, sample_time = entry[:-1], entry[-1]
-        for name, value in self._emit(delayed, self._noise(k), state).items():
-            state.get_mutable_vector(self._output_indices[name]).SetFromVector(value)
-        state.get_mutable_vector(self._output_indices["sample_time"]).SetAtIndex(0, sample_time)
+        active = [w for w in self._faults if w.kind != "latency" and w.active(sample_time)]
+        kinds = {w.kind for w in active}
         count.SetAtIndex(0, k + 1)
+        if "dropout" in kinds:  # no sample: everything held, the consumer sees no new sample_time
+            return
+        noise = self._noise(k)
+        for w in active:
+            if w.kind == "noise":
+                noise = noise * w.magnitude
+        if "freeze" not in kinds:  # frozen: the old values, with a fresh sample_time
+            outputs = self._emit(delayed, noise, state)
+            for w in active:
+                self._apply_fault(w, outputs, sample_time, state)
+            for name, value in outputs.items():
+                state.get_mutable_vector(self._output_indices[name]).SetFromVector(value)
+        state.get_mutable_vector(self._output_indices["sample_time"]).SetAtIndex(0, sample_time)
+
+    def _apply_fault(self, window: FaultWindow, outputs: dict, sample_time: float, state) -> None:
+        """A bias step, drift or clip on the primary channels (``_FAULT_CHANNELS``)."""
+        for name, part in self._FAULT_CHANNELS:
+            value = np.array(outputs[name], float)
+            if window.kind == "bias":
+                value[part] += window.magnitude
+            elif window.kind == "drift":
+                value[part] += window.magnitude * (sample_time - window.start_s)
+            elif window.kind == "saturation":
+                value[part] = np.clip(value[part], -window.magnitude, window.magnitude)
+            outputs[name] = value
 
 
 def _vector(values) -> np.ndarray:
@@ -410,12 +453,15 @@ class ImuSensor(_SampledSensor):
         - sample_time
     """
 
-    def __init__(self, config: ImuConfig | None = None, *, seed: int = 0, gravity_m_s2: float = 9.81):
+    _FAULT_CHANNELS = (("body_rates", slice(0, 3)),)
+
+    def __init__(self, config: ImuConfig | None = None, *, seed: int = 0, gravity_m_s2: float = 9.81,
+                 faults: tuple[FaultWindow, ...] = ()):
         config = copy.deepcopy(config) if config is not None else ImuConfig()
         config.validate("sensors.imu")
         super().__init__(rate_hz=config.rate_hz, latency_s=config.latency_s, sample_size=9,
                          outputs={"attitude": 3, "body_rates": 3, "specific_force": 3}, noise_size=6, seed=seed,
-                         stream="imu")
+                         stream="imu", faults=faults)
         self._config = config
         draw = np.random.default_rng([int(seed), zlib.crc32(b"imu.gyro_bias")]).standard_normal(3)
         self._gyro_bias = _vector(config.gyro_bias_rad_s) + config.gyro_bias_std_rad_s * draw
@@ -468,11 +514,14 @@ class GpsSensor(_SampledSensor):
         - velocity
     """
 
-    def __init__(self, config: GpsConfig | None = None, *, seed: int = 0):
+    _FAULT_CHANNELS = (("position", slice(0, 3)),)
+
+    def __init__(self, config: GpsConfig | None = None, *, seed: int = 0, faults: tuple[FaultWindow, ...] = ()):
         config = copy.deepcopy(config) if config is not None else GpsConfig()
         config.validate("sensors.gps")
         super().__init__(rate_hz=config.rate_hz, latency_s=config.latency_s, sample_size=6,
-                         outputs={"position": 3, "velocity": 3}, noise_size=6, seed=seed, stream="gps")
+                         outputs={"position": 3, "velocity": 3}, noise_size=6, seed=seed, stream="gps",
+                         faults=faults)
         self._config = config
         # [rpy, p_WH, w_WH_W, v_WH_W] (rad, m, rad/s, m/s).
         self._fuselage_state_port = self.DeclareVectorInputPort("fuselage_state", FUSELAGE_STATE_SIZE)
@@ -508,11 +557,14 @@ class RealisticForceTorqueSensor(_SampledSensor):
         - wrench
     """
 
-    def __init__(self, config: FtSensorConfig | None = None, *, seed: int = 0):
+    _FAULT_CHANNELS = (("wrench", slice(3, 6)),)  # the force
+
+    def __init__(self, config: FtSensorConfig | None = None, *, seed: int = 0,
+                 faults: tuple[FaultWindow, ...] = ()):
         config = copy.deepcopy(config) if config is not None else FtSensorConfig()
         config.validate("sensors.ft")
         super().__init__(rate_hz=config.rate_hz, latency_s=config.latency_s, sample_size=6,
-                         outputs={"wrench": 6}, noise_size=6, seed=seed, stream="ft")
+                         outputs={"wrench": 6}, noise_size=6, seed=seed, stream="ft", faults=faults)
         self._config = config
         self._alpha = 1.0 - math.exp(-2.0 * math.pi * config.cutoff_hz / config.rate_hz)
         self._filter_index = self.DeclareDiscreteState(6)
@@ -556,12 +608,15 @@ class JointSensors(_SampledSensor):
         - torque
     """
 
-    def __init__(self, config: JointSensorConfig | None = None, *, seed: int = 0):
+    _FAULT_CHANNELS = (("position", slice(0, NUM_ARM_JOINTS)),)
+
+    def __init__(self, config: JointSensorConfig | None = None, *, seed: int = 0,
+                 faults: tuple[FaultWindow, ...] = ()):
         config = copy.deepcopy(config) if config is not None else JointSensorConfig()
         config.validate("sensors.joints")
         super().__init__(rate_hz=config.rate_hz, latency_s=config.latency_s, sample_size=3 * NUM_ARM_JOINTS,
                          outputs={"position": NUM_ARM_JOINTS, "velocity": NUM_ARM_JOINTS, "torque": NUM_ARM_JOINTS},
-                         noise_size=3 * NUM_ARM_JOINTS, seed=seed, stream="joints")
+                         noise_size=3 * NUM_ARM_JOINTS, seed=seed, stream="joints", faults=faults)
         self._config = config
         self._std = np.repeat([config.position_noise_std_rad, config.velocity_noise_std_rad_s,
                                config.torque_noise_std_N_m], NUM_ARM_JOINTS)
@@ -623,12 +678,15 @@ class VisionTracker(_SampledSensor):
         - sample_time
     """
 
-    def __init__(self, config: VisionConfig | None = None, *, seed: int = 0):
+    _FAULT_CHANNELS = (("p_CT", slice(0, 3)), ("p_CF", slice(0, 3)))
+
+    def __init__(self, config: VisionConfig | None = None, *, seed: int = 0,
+                 faults: tuple[FaultWindow, ...] = ()):
         config = copy.deepcopy(config) if config is not None else VisionConfig()
         config.validate("sensors.vision")
         super().__init__(rate_hz=config.rate_hz, latency_s=config.latency_s, sample_size=8,
                          outputs={"p_CT": 3, "tracking": 1, "p_CF": 3, "fixing_tracking": 1}, noise_size=6,
-                         seed=seed, stream="vision")
+                         seed=seed, stream="vision", faults=faults)
         self._config = config
         self._cos_half_angle = math.cos(math.radians(config.fov_half_angle_deg))
         # The second point's own position noise (the first point's stream stays as it was).
@@ -669,6 +727,16 @@ class VisionTracker(_SampledSensor):
                 outputs[name] = state.get_vector(self._output_indices[name]).CopyToVector()
                 outputs[flag] = np.array([0.0])
         return outputs
+
+    def _apply_fault(self, window, outputs, sample_time, state):
+        for name, flag in (("p_CT", "tracking"), ("p_CF", "fixing_tracking")):
+            if outputs[flag][0] < 0.5:
+                continue  # a point not seen is held as it was (a bias must not pile up on it)
+            if window.kind == "occlusion":  # frames arrive, the point is not seen
+                outputs[name] = state.get_vector(self._output_indices[name]).CopyToVector()
+                outputs[flag] = np.array([0.0])
+            elif window.kind == "bias":
+                outputs[name] = outputs[name] + window.magnitude
 
 
 class CameraPose(LeafSystem):
