@@ -12,6 +12,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from aerial_manip.config import load_scenario
+from aerial_manip.faults import FaultWindow
 from aerial_manip.frames import body_rates_series, rotation_WH, rotations_WH, so3_log
 from aerial_manip.hover import make_hover_diagram, trim_hover
 from aerial_manip.mission.checks import CHI2_9_95
@@ -26,7 +27,8 @@ P_WT = np.array([1.5, 0.0, -1.8])
 P_WF = np.array([1.5, 0.0, -2.4])
 
 
-def hover_with_estimators(duration_s, *, gps=GpsConfig(), gps_known_to_filter=None, seed=3, step_x_m=0.0):
+def hover_with_estimators(duration_s, *, gps=GpsConfig(), gps_known_to_filter=None, seed=3, step_x_m=0.0,
+                          gps_faults=()):
     """A disturbed hover (gust + the true controllers), with the IMU, GPS, vision, the
     navigation filter and the tracker watching it. Returns the logs (name -> (t, data))."""
     hover = make_hover_diagram(load_scenario(data="disturbance: {enabled: true}"))
@@ -34,7 +36,7 @@ def hover_with_estimators(duration_s, *, gps=GpsConfig(), gps_known_to_filter=No
     builder = DiagramBuilder()
     plant = builder.AddNamedSystem("hover", hover.diagram)
     imu = builder.AddNamedSystem("imu", ImuSensor(seed=seed))
-    gps_sensor = builder.AddNamedSystem("gps", GpsSensor(gps, seed=seed))
+    gps_sensor = builder.AddNamedSystem("gps", GpsSensor(gps, seed=seed, faults=gps_faults))
     navigation = builder.AddNamedSystem("navigation", NavigationFilter(
         imu=ImuConfig(), gps=gps_known_to_filter if gps_known_to_filter is not None else gps))
     fuselage = plant.GetOutputPort("fuselage_state")
@@ -60,7 +62,8 @@ def hover_with_estimators(duration_s, *, gps=GpsConfig(), gps_known_to_filter=No
     ports = dict(truth=fuselage, estimate=navigation.GetOutputPort("fuselage_state"),
                  gyro=imu.GetOutputPort("body_rates"), gps_position=gps_sensor.GetOutputPort("position"),
                  p_HT=tracker.GetOutputPort("p_HT"), p_HF=tracker.GetOutputPort("p_HF"),
-                 valid=tracker.GetOutputPort("valid"), p_CT=vision.GetOutputPort("p_CT"))
+                 valid=tracker.GetOutputPort("valid"), p_CT=vision.GetOutputPort("p_CT"),
+                 health=navigation.GetOutputPort("health"))
     loggers = {name: LogVectorOutput(port, builder, 0.01) for name, port in ports.items()}
     loggers["covariance"] = LogVectorOutput(navigation.GetOutputPort("covariance"), builder, 0.1)
     diagram = builder.Build()
@@ -94,7 +97,8 @@ def test_navigation_filter_ports_and_float_only():
     assert inputs == dict(imu_attitude=3, imu_body_rates=3, imu_specific_force=3, imu_sample_time=1,
                           gps_position=3, gps_velocity=3, gps_sample_time=1)
     assert {navigation.get_output_port(i).get_name(): navigation.get_output_port(i).size()
-            for i in range(navigation.num_output_ports())} == dict(fuselage_state=12, covariance=N_ERROR ** 2, biases=6)
+            for i in range(navigation.num_output_ports())} == dict(fuselage_state=12, covariance=N_ERROR ** 2, biases=6,
+                                                                    health=3)
     assert navigation.ToAutoDiffXdMaybe() is None
 
 
@@ -152,6 +156,23 @@ def test_gps_latency_is_applied_at_the_fix_time():
     # Better than one fix's own noise (√3 σ = 3.5 cm) with the history; several times worse without.
     assert error(right) < np.sqrt(3) * slow.position_noise_std_m and error(wrong) > 3.0 * error(right), (
         error(right), error(wrong))
+
+
+def test_gps_outage_and_a_gps_jump_are_flagged_and_do_not_pull_the_estimate():
+    """A GPS dropout over [1.5, 2.5) s: flagged stale from 0.35 s (latency + 3 periods) after
+    the last fix to the first new one, the estimate propagated on the IMU meanwhile; a 3 m
+    jump over [3.0, 3.4) s: every fix rejected by the χ² gate, the estimate not moved."""
+    logs = hover_with_estimators(4.2, gps_faults=(FaultWindow("dropout", 1.5, 2.5, 0.0),
+                                                  FaultWindow("bias", 3.0, 3.4, 3.0)))
+    t, health = logs["health"]
+    stale = health[:, 1] > 0.5
+    np.testing.assert_array_equal(stale, (t > 1.4 + 0.05 + 0.3 + 1e-6) & (t <= 2.55 + 1e-6))
+    rejected = health[:, 2] > 0.5
+    assert rejected[(t > 3.1) & (t < 3.4)].all() and not rejected[(t > 0.5) & (t < 3.0)].any()
+    assert not rejected[t > 3.6].any()
+    assert not health[:, 0].any()  # the IMU never stale
+    error = np.linalg.norm(logs["estimate"][1][:, 3:6] - logs["truth"][1][:, 3:6], axis=1)
+    assert error[t > 0.5].max() < 0.1, error.max()  # m: neither the outage nor the jump moves it
 
 
 def test_tracker_follows_a_world_fixed_point_from_the_moving_helicopter(hover_logs):

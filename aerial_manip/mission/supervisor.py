@@ -153,8 +153,8 @@ class MissionSupervisor(LeafSystem):
 
     **Faults** (seen only in the measurements): *navigation* (the filter's health flags),
     *vision* (the target, or in the pull the fixing, not tracked where the phase needs
-    it), *ft* / *joints* (the F/T force / the measured tcp bit-identical for
-    ``stuck_periods``: frozen, dropped out or saturated). Responses, each recorded in
+    it), *ft* / *joints* (a component of the F/T force / of the measured tcp
+    bit-identical for ``stuck_periods``: frozen, dropped out or clipped at a rail). Responses, each recorded in
     ``SupervisorState.responses``: **hold** (the helicopter's target and the phase's
     progress frozen, a closing gripper reopened); **retry** (the fault cleared within
     ``fault_hold_s``: the phase resumes, its settling restarted); **abort** (held longer,
@@ -310,8 +310,9 @@ class MissionSupervisor(LeafSystem):
     # -- faults -------------------------------------------------------------------------
     def _count_unchanged(self, s: SupervisorState, m: _Measured) -> None:
         force = m.ft_force
-        s.ft_unchanged = s.ft_unchanged + 1 if s.last_ft is not None and np.array_equal(force, s.last_ft) else 0
-        s.tcp_unchanged = s.tcp_unchanged + 1 if s.last_tcp is not None and np.array_equal(m.p_mE, s.last_tcp) else 0
+        # Any component bit-identical: a frozen or dropped-out sensor repeats all, a saturated one its clipped axis.
+        s.ft_unchanged = s.ft_unchanged + 1 if s.last_ft is not None and np.any(force == s.last_ft) else 0
+        s.tcp_unchanged = s.tcp_unchanged + 1 if s.last_tcp is not None and np.any(m.p_mE == s.last_tcp) else 0
         s.last_ft, s.last_tcp = force.copy(), m.p_mE.copy()
 
     def faults_seen(self, s: SupervisorState, m: _Measured) -> list[str]:
