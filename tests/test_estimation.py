@@ -168,7 +168,8 @@ def test_gps_outage_and_a_gps_jump_are_flagged_and_do_not_pull_the_estimate():
     stale = health[:, 1] > 0.5
     np.testing.assert_array_equal(stale, (t > 1.4 + 0.05 + 0.3 + 1e-6) & (t <= 2.55 + 1e-6))
     rejected = health[:, 2] > 0.5
-    assert rejected[(t > 3.1) & (t < 3.4)].all() and not rejected[(t > 0.5) & (t < 3.0)].any()
+    # Flagged from the second rejected fix in a row (taken at 3.1 s, out at 3.15 s).
+    assert rejected[(t > 3.16) & (t < 3.4)].all() and not rejected[(t > 0.5) & (t < 3.1)].any()
     assert not rejected[t > 3.6].any()
     assert not health[:, 0].any()  # the IMU never stale
     error = np.linalg.norm(logs["estimate"][1][:, 3:6] - logs["truth"][1][:, 3:6], axis=1)

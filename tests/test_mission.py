@@ -100,7 +100,8 @@ def test_losing_the_target_aborts_and_leaves_the_helicopter_hovering(tmp_path):
     summary = run_mission(mission, tmp_path, replay=False)
     assert not summary["completed"]
     assert summary["phases"][-1]["name"] == "abort"
-    assert "tracking lost" in summary["abort_reason"]
+    assert "target not tracked" in summary["abort_reason"]
+    assert [r["response"] for r in summary["fault_responses"]][-2:] == ["hold", "abort"]
     assert summary["divergence"] is None and (tmp_path / "summary.json").is_file()
     log = np.load(tmp_path / "log.npz")
     after = log["time"] > summary["phases"][-1]["t_start"] + 1.0

@@ -27,6 +27,9 @@ from ..frames import FUSELAGE_STATE_SIZE, cross3, rotation_WH, rpy_from_rotation
 from .scenario import PHASES, MissionConfig
 
 _UP_W = np.array([0.0, 0.0, 1.0])
+# A measurement component that changes by no more than this between supervisor updates is
+# unchanged (N for the F/T force, m for the tcp).
+STUCK_TOLERANCE = 1e-9
 
 
 @dataclass
@@ -153,8 +156,8 @@ class MissionSupervisor(LeafSystem):
 
     **Faults** (seen only in the measurements): *navigation* (the filter's health flags),
     *vision* (the target, or in the pull the fixing, not tracked where the phase needs
-    it), *ft* / *joints* (a component of the F/T force / of the measured tcp
-    bit-identical for ``stuck_periods``: frozen, dropped out or clipped at a rail). Responses, each recorded in
+    it), *ft* / *joints* (a component of the F/T force / of the measured tcp unchanged,
+    within STUCK_TOLERANCE, for ``stuck_periods``: frozen, dropped out or clipped at a rail). Responses, each recorded in
     ``SupervisorState.responses``: **hold** (the helicopter's target and the phase's
     progress frozen, a closing gripper reopened); **retry** (the fault cleared within
     ``fault_hold_s``: the phase resumes, its settling restarted); **abort** (held longer,
@@ -310,9 +313,13 @@ class MissionSupervisor(LeafSystem):
     # -- faults -------------------------------------------------------------------------
     def _count_unchanged(self, s: SupervisorState, m: _Measured) -> None:
         force = m.ft_force
-        # Any component bit-identical: a frozen or dropped-out sensor repeats all, a saturated one its clipped axis.
-        s.ft_unchanged = s.ft_unchanged + 1 if s.last_ft is not None and np.any(force == s.last_ft) else 0
-        s.tcp_unchanged = s.tcp_unchanged + 1 if s.last_tcp is not None and np.any(m.p_mE == s.last_tcp) else 0
+        # Any component unchanged: a frozen or dropped-out sensor repeats all, a saturated one
+        # its clipped axis. Within STUCK_TOLERANCE: the tcp from frozen joints still moves by
+        # rounding (1e-16 m); live sensor noise is 1e-4 m, 0.3 N.
+        s.ft_unchanged = s.ft_unchanged + 1 if s.last_ft is not None and np.any(
+            np.abs(force - s.last_ft) <= STUCK_TOLERANCE) else 0
+        s.tcp_unchanged = s.tcp_unchanged + 1 if s.last_tcp is not None and np.any(
+            np.abs(m.p_mE - s.last_tcp) <= STUCK_TOLERANCE) else 0
         s.last_ft, s.last_tcp = force.copy(), m.p_mE.copy()
 
     def faults_seen(self, s: SupervisorState, m: _Measured) -> list[str]:

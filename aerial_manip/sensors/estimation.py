@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ..config import check_positive
+from ..config import check_positive, fail
 from ..frames import (FUSELAGE_STATE_SIZE, euler_rate_matrix, rotation_WH, rpy_from_rotation, skew, so3_exp,
                       so3_log)
 from .realistic import GpsConfig, ImuConfig, VisionConfig, split_latency
@@ -62,6 +62,9 @@ class NavigationFilterConfig:
     # GPS innovation gate: a fix whose normalised innovation squared exceeds this χ²(6)
     # value is rejected (27.9: probability 1e-4 for a consistent fix).
     gps_gate_chi2: float = 27.9
+    # GPS counts as rejected (health) after this many rejected fixes in a row (one in 10⁴
+    # consistent fixes fails the gate: a single one is no fault).
+    gps_rejections_to_flag: int = 2
 
     def validate(self, path: str = "estimator") -> None:
         for name in ("gyro_bias_walk_rad_s_sqrt_s", "accel_bias_walk_m_s2_sqrt_s"):
@@ -69,6 +72,9 @@ class NavigationFilterConfig:
         for name in ("process_noise_scale", "initial_position_std_m", "initial_velocity_std_m_s",
                      "initial_attitude_std_rad", "stale_periods", "gps_gate_chi2"):
             check_positive(f"{path}.{name}", getattr(self, name))
+        if isinstance(self.gps_rejections_to_flag, bool) or not isinstance(self.gps_rejections_to_flag, int) \
+                or self.gps_rejections_to_flag < 1:
+            fail(f"{path}.gps_rejections_to_flag", f"must be an integer >= 1, got {self.gps_rejections_to_flag!r}")
 
 
 class NavigationFilter(LeafSystem):
@@ -102,8 +108,8 @@ class NavigationFilter(LeafSystem):
     ``biases`` (6): [b_g; b_a]. The state waits for the first IMU and GPS samples (its
     outputs until then are the raw samples). ``health`` (3, 0/1): [IMU stale, GPS stale,
     GPS rejected]: no new (not bit-identical) sample for ``stale_periods`` periods beyond
-    the sensor's latency, and the last GPS fix failed the χ² gate (NIS =
-    rᵀ S⁻¹ r > ``gps_gate_chi2``; a rejected fix is not applied). While a sensor is stale
+    the sensor's latency, and the last ``gps_rejections_to_flag`` GPS fixes failed the χ²
+    gate (NIS = rᵀ S⁻¹ r > ``gps_gate_chi2``; a rejected fix is not applied). While a sensor is stale
     the filter propagates on the rest; a fix older than the history (an extra latency) is
     dropped, so the GPS then counts as stale.
 
@@ -147,8 +153,8 @@ class NavigationFilter(LeafSystem):
         ports = dict(imu_attitude=3, imu_body_rates=3, imu_specific_force=3, imu_sample_time=1, gps_position=3,
                      gps_velocity=3, gps_sample_time=1)
         self._in = {name: self.DeclareVectorInputPort(name, size) for name, size in ports.items()}
-        # [initialised, last IMU time, last GPS time, entries in the history, last fix
-        # rejected (0/1), last fix applied or rejected at (s)]; the last GPS values (6).
+        # [initialised, last IMU time, last GPS time, entries in the history, fixes rejected
+        # in a row, last fix applied or rejected at (s)]; the last GPS values (6).
         self._status_index = self.DeclareDiscreteState(6)
         self._last_gps_index = self.DeclareDiscreteState(6)
         self._gps_period_s = 1.0 / self._gps.rate_hz
@@ -228,7 +234,7 @@ class NavigationFilter(LeafSystem):
             entries, outcome = self._gps_update(entries, int(status[3]), gps_time, gps[0:3], gps[3:6])
             status[2] = gps_time
             if outcome is not None:  # applied or rejected (not dropped as too old)
-                status[4], status[5] = float(outcome == "rejected"), gps_time
+                status[4], status[5] = (status[4] + 1.0 if outcome == "rejected" else 0.0), gps_time
             state.get_mutable_vector(self._last_gps_index).SetFromVector(gps)
         state.get_mutable_vector(self._history_index).SetFromVector(entries.ravel())
         state.get_mutable_vector(self._status_index).SetFromVector(status)
@@ -363,7 +369,8 @@ class NavigationFilter(LeafSystem):
         t, n = context.get_time(), self._config.stale_periods
         imu_stale = t - status[1] > self._imu.latency_s + n * self._period_s + 1e-9
         gps_stale = t - status[5] > self._gps.latency_s + n * self._gps_period_s + 1e-9
-        return np.array([float(imu_stale), float(gps_stale), float(status[4] > 0.5)])
+        rejected = status[4] >= self._config.gps_rejections_to_flag
+        return np.array([float(imu_stale), float(gps_stale), float(rejected)])
 
     def _calc_health(self, context, output):
         output.SetFromVector(self.health(context))
