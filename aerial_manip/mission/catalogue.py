@@ -63,7 +63,8 @@ def _fault_text(faults) -> str:
     parts = []
     for f in faults:
         end = "end" if f["end_s"] is None else f"{f['end_s']:g} s"
-        size = f", {f['magnitude']:g} {f['unit']}" if f["magnitude_meaning"] else ""
+        size = "" if not f["magnitude_meaning"] else (
+            f", ×{f['magnitude']:g}" if f["unit"] == "1" else f", {f['magnitude']:g} {f['unit']}")
         parts.append(f"{f['target']} {f['kind']} {f['start_s']:g} s–{end}{size}")
     return "; ".join(parts)
 
