@@ -95,8 +95,10 @@ def test_same_seed_is_bit_identical_and_another_seed_is_not():
 def test_losing_the_target_aborts_and_leaves_the_helicopter_hovering(tmp_path):
     mission = MissionScenario(duration_s=30.0)
     mission.mission.phase_timeout_s = 15.0
-    # A narrower camera sees the pole from the waypoint but loses it while closing in.
+    # A narrower camera sees the pole from the waypoint but loses it while closing in; with
+    # the default 2 s hold it finds it again and goes on (a retry), with 0.1 s it aborts.
     mission.sensors.vision.fov_half_angle_deg = 30.0
+    mission.mission.fault_hold_s = 0.1
     summary = run_mission(mission, tmp_path, replay=False)
     assert not summary["completed"]
     assert summary["phases"][-1]["name"] == "abort"
