@@ -111,6 +111,7 @@ def test_hover_study_writes_its_summary(tmp_path):
                 "settling_time_s", "cross_coupling_ratio", "wall_time_s", "sim_time_s", "diverged"):
         assert key in summary
     assert summary["diverged"] is False
+    assert summary["rotor_limits_binding"] == []  # the nominal hover is inside the rotor's limits
     for name in ("summary.json", "position.png", "attitude.png", "angular_rates.png", "diagram.svg"):
         assert (tmp_path / name).is_file(), name
 
