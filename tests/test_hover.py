@@ -22,6 +22,7 @@ def _trimmed(airframe="main_tail", **control):
 def test_trim_is_an_exact_equilibrium_and_asymptotically_stable(airframe_name, decoupling, compensator):
     hover, trim = _trimmed(airframe_name, decoupling=decoupling, compensator=compensator)
     assert trim.residual <= 1e-9
+    assert trim.limits_binding == []  # the rotor's thrust and hub-torque limits are not reached
     linear, names = linearize_hover(hover, trim)
     assert len(names) == linear.A().shape[0] == 30
     eigenvalues = np.linalg.eigvals(linear.A())
@@ -110,6 +111,7 @@ def test_hover_study_writes_its_summary(tmp_path):
                 "settling_time_s", "cross_coupling_ratio", "wall_time_s", "sim_time_s", "diverged"):
         assert key in summary
     assert summary["diverged"] is False
+    assert summary["rotor_limits_binding"] == []  # the nominal hover is inside the rotor's limits
     for name in ("summary.json", "position.png", "attitude.png", "angular_rates.png", "diagram.svg"):
         assert (tmp_path / name).is_file(), name
 
