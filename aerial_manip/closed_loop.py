@@ -87,14 +87,18 @@ class EnvironmentSystems:
     grasp: object
 
 
-def add_pole_environment(builder: DiagramBuilder, am: AerialManipulator, scenario: Scenario) -> EnvironmentSystems:
+def add_pole_environment(builder: DiagramBuilder, am: AerialManipulator, scenario: Scenario,
+                         time_step: float = 0.0) -> EnvironmentSystems:
     """Adds the jam on the pole's slide (wired to the plant's applied generalized force)
     and the grasp between the tcp and the pole's grasp point (its ``spatial_force`` for
-    ``add_helicopter``'s ``extra_forces``). Needs ``scenario.scene.enabled``."""
+    ``add_helicopter``'s ``extra_forces``). Needs ``scenario.scene.enabled``.
+    ``time_step``: the discrete plant's period (s; the jam's states become discrete), 0:
+    continuous."""
     plant, add = am.plant, builder.AddNamedSystem
     if am.scene is None:
         raise ValueError("scene.enabled: the pole environment needs the pole scene in the plant")
-    jam = add("environment.pole_jam", PoleJam(scenario.scene, plant.num_velocities(), am.pole_slide.velocity_start()))
+    jam = add("environment.pole_jam", PoleJam(scenario.scene, plant.num_velocities(), am.pole_slide.velocity_start(),
+                                              time_step))
     builder.Connect(plant.get_state_output_port(am.scene), jam.GetInputPort("pole_state"))
     builder.Connect(jam.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port())
     pole = plant.GetBodyByName("pole", am.scene)
@@ -150,7 +154,10 @@ def add_helicopter(builder: DiagramBuilder, am: AerialManipulator, scenario: Sce
     add = builder.AddNamedSystem
     rotor = add("helicopter.rotor", rotor_dynamics(rotor_layout(am, true_rotor), true_rotor, time_step,
                                                         rotor_limit_windows))
-    position = add("helicopter.position_controller", PositionController(model, gains))
+    # The position integral (if any) advances at the loop's sample period, or with the
+    # discrete plant's step, or continuously.
+    integral_period_s = 1.0 / rates.position_hz if rates is not None else time_step
+    position = add("helicopter.position_controller", PositionController(model, gains, integral_period_s))
     attitude = add("helicopter.attitude_controller",
                    AttitudeController(model, gains, scenario, open_attitude_loop))
     yaw = add("helicopter.yaw_controller", YawController(model, gains))

@@ -415,6 +415,17 @@ class HelicopterControlConfig:
     k_p_1_s2: float = 1.0
     # Outer velocity gain k_v of the paper's sec. II (v̇ = -k_v v), 1/s.
     k_v_1_s: float = 1.4
+    # Integral gain on the position error, 1/s³ (0: the paper's PD law of sec. II). A
+    # nominal model's mass error δ sags a PD-held hover by δ g / k_p (≈ 0.5 m at 5 %);
+    # the integral removes it. Stable with k_p and k_v while k_i < k_p k_v (Routh).
+    k_i_1_s3: float = 0.0
+    # Anti-windup: each axis' error entering the integral clipped to this, m, and the
+    # integral's acceleration k_i ∫e to ± integral_limit_m_s2 (≈ 10 % of g: a 10 % mass error).
+    integral_error_limit_m: float = 0.5
+    integral_limit_m_s2: float = 1.0
+    # The integral runs only while the measured speed is below this, m/s: in a hover, not
+    # while the helicopter flies after a moving target (the PD's lag k_v v / k_p is no offset).
+    integral_speed_limit_m_s: float = 0.2
     # Orientation gain K_q (roll, pitch): desired angle rate per rad of error, 1/s.
     k_q_1_s: float = 6.0
     # Rotation-speed gain K_u (roll, pitch): desired angular acceleration per rad/s, 1/s.
@@ -434,6 +445,12 @@ class HelicopterControlConfig:
 
     def validate(self, path: str = "helicopter_control") -> None:
         for name in ("k_p_1_s2", "k_v_1_s", "k_q_1_s", "k_u_1_s", "k_yaw_1_s", "k_yaw_rate_1_s"):
+            check_positive(f"{path}.{name}", getattr(self, name))
+        check_positive(f"{path}.k_i_1_s3", self.k_i_1_s3, allow_zero=True)
+        if self.k_i_1_s3 >= self.k_p_1_s2 * self.k_v_1_s:
+            fail(f"{path}.k_i_1_s3", f"{self.k_i_1_s3} makes the position loop unstable: it needs k_i < k_p k_v "
+                 f"= {self.k_p_1_s2 * self.k_v_1_s:g} 1/s³ (Routh, s³ + k_v s² + k_p s + k_i)")
+        for name in ("integral_error_limit_m", "integral_limit_m_s2", "integral_speed_limit_m_s"):
             check_positive(f"{path}.{name}", getattr(self, name))
         if self.decoupling not in DECOUPLINGS:
             fail(f"{path}.decoupling",

@@ -174,6 +174,17 @@ def add_drag_and_damping(wrench, layout: RotorLayout, rotor: RotorConfig, thrust
     return wrench
 
 
+def wrench_on_body(applied_force_type, spatial_force_type, body_index, wrench_H, R_WH):
+    """The ExternallyAppliedSpatialForce (of the scalar type of ``applied_force_type``) that
+    applies the wrench ``wrench_H`` = [τ; f] (N m, N; in H, about the body origin) to the
+    body ``body_index``, re-expressed in W with ``R_WH``."""
+    force = applied_force_type()
+    force.body_index = body_index
+    force.p_BoBq_B = np.zeros(3)
+    force.F_Bq_W = spatial_force_type(tau=R_WH @ wrench_H[:3], f=R_WH @ wrench_H[3:])
+    return force
+
+
 @TemplateSystem.define("RotorDynamics_")
 def RotorDynamics_(T):
 
@@ -356,11 +367,7 @@ def RotorDynamics_(T):
 
         def _calc_spatial_force(self, context, output):
             wrench, R_WH = self.wrench_H_and_rotation(context)
-            force = self._AppliedForce()
-            force.body_index = self._body_index
-            force.p_BoBq_B = np.zeros(3)
-            force.F_Bq_W = self._SpatialForce(tau=R_WH @ wrench[:3], f=R_WH @ wrench[3:])
-            output.set_value([force])
+            output.set_value([wrench_on_body(self._AppliedForce, self._SpatialForce, self._body_index, wrench, R_WH)])
 
     return Impl
 

@@ -122,7 +122,7 @@ from .config import ConfigError, RotorConfig
 from .frames import FUSELAGE_STATE_SIZE, cross3, rotation_WH
 from .faults import FaultWindow
 from .rotor import (RotorDynamics, RotorLayout, RotorLimits, add_drag_and_damping, limit_scale, saturate_norm,
-                    saturate_upper, scalar_value)
+                    saturate_upper, scalar_value, wrench_on_body)
 
 # The quarter turn J a = z_S × a in the disc plane's (x_S, y_S) coordinates.
 _J = np.array([[0.0, -1.0], [1.0, 0.0]])
@@ -354,11 +354,7 @@ def FlappingRotorDynamics_(T):
 
         def _calc_spatial_force(self, context, output):
             wrench, R_WH = self.wrench_H_and_rotation(context)
-            force = self._AppliedForce()
-            force.body_index = self._body_index
-            force.p_BoBq_B = np.zeros(3)
-            force.F_Bq_W = self._SpatialForce(tau=R_WH @ wrench[:3], f=R_WH @ wrench[3:])
-            output.set_value([force])
+            output.set_value([wrench_on_body(self._AppliedForce, self._SpatialForce, self._body_index, wrench, R_WH)])
 
     return Impl
 

@@ -211,7 +211,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from .config import (TURBULENCE_W20_KT, AirframeAerodynamics, RotorBlades, RotorConfig, Scenario,
                      TurbulenceConfig)
 from .frames import FUSELAGE_STATE_SIZE, rotation_WH, skew
-from .rotor import RotorLayout, rotor_layout
+from .rotor import RotorLayout, rotor_layout, wrench_on_body
 
 FT_M = 0.3048  # m per ft (exact)
 KT_M_S = 1852.0 / 3600.0  # m/s per knot (exact)
@@ -568,11 +568,7 @@ def AerodynamicLoads_(T):
 
         def _calc_spatial_force(self, context, output):
             wrench, R_WH = self.wrench_H_and_rotation(context)
-            force = self._AppliedForce()
-            force.body_index = self._body_index
-            force.p_BoBq_B = np.zeros(3)
-            force.F_Bq_W = self._SpatialForce(tau=R_WH @ wrench[:3], f=R_WH @ wrench[3:])
-            output.set_value([force])
+            output.set_value([wrench_on_body(self._AppliedForce, self._SpatialForce, self._body_index, wrench, R_WH)])
 
     return Impl
 

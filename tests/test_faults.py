@@ -124,3 +124,15 @@ def test_fault_case_is_safe_with_its_expected_response(name, tmp_path):
         assert summary["abort_reason"] and summary["safety"]["arm_released_after_abort"]
     for file in ("summary.json", "log.npz", "fig6_end_effector.png", "fig10_angular_rates.png"):
         assert (tmp_path / file).is_file(), file
+
+
+def test_station_keeping_counts_a_sample_once_the_target_has_stood_still():
+    from aerial_manip.mission.checks import STATION_SETTLE_S, station_keeping_mask
+    t = np.arange(0.0, 10.0, 0.01)
+    # Still for 1 s, then 2 s at 1 m/s (the cruise), then still.
+    target = np.zeros((len(t), 3))
+    target[:, 0] = np.clip(t - 1.0, 0.0, 2.0)
+    mask = station_keeping_mask(t, target)
+    assert mask[t < 1.0].all()  # the run starts on its target
+    assert not mask[(t > 1.0) & (t < 3.0 + STATION_SETTLE_S - 0.01)].any()
+    assert mask[t > 3.0 + STATION_SETTLE_S + 0.01].all()

@@ -1,5 +1,7 @@
 """Helicopter controllers: contracts and outputs at hand-computed points."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -7,6 +9,7 @@ from aerial_manip.control.helicopter import (AttitudeController, Compensator, He
                                              PositionController, YawController,
                                              euler_rates_to_body_rates, inverse_rotational_dynamics,
                                              rotor_rate_torque)
+from aerial_manip.config import ConfigError, Scenario
 from aerial_manip.diagrams import make_plant_diagram
 from aerial_manip.frames import cross3, skew
 from aerial_manip.rotor import rotor_layout
@@ -52,6 +55,48 @@ def test_position_loop_at_hover_and_with_an_error(setup):
     assert pitch > 0 and roll > 0  # +pitch tilts the lift toward +x; +roll toward -y
     np.testing.assert_allclose(controller.GetOutputPort("lift_command").Eval(context),
                                [np.linalg.norm(f)], rtol=1e-12)
+
+
+def test_position_integral_discrete_and_continuous(setup):
+    scenario, model = setup
+    gains = dataclasses.replace(scenario.helicopter_control, k_i_1_s3=0.2, integral_error_limit_m=0.5,
+                                integral_limit_m_s2=1.0)
+    h = 0.02
+    discrete = PositionController(model, gains, h)
+    error = np.array([0.3, -0.8, 0.1])  # the y error beyond the 0.5 m clip
+    context = _fix(discrete, {"fuselage_state": np.zeros(12), "position_target": error})
+    assert context.num_discrete_state_groups() == 1 and context.num_continuous_states() == 0
+    # One period: z = h clip(e); the acceleration gains k_i z on top of k_p e.
+    state = discrete.EvalUniquePeriodicDiscreteUpdate(context)
+    np.testing.assert_allclose(state.get_vector().CopyToVector(), h * np.array([0.3, -0.5, 0.1]), rtol=1e-15)
+    context.SetDiscreteState(np.array([1.0, -2.0, 100.0]))
+    np.testing.assert_allclose(discrete.GetOutputPort("acceleration_target").Eval(context),
+                               gains.k_p_1_s2 * error + 0.2 * np.array([1.0, -2.0, 100.0]), rtol=1e-15)
+    # Anti-windup: z is held within integral_limit / k_i = 5 m s.
+    np.testing.assert_allclose(discrete.EvalUniquePeriodicDiscreteUpdate(context).get_vector().CopyToVector(),
+                               [1.0 + h * 0.3, -2.0 - h * 0.5, 5.0], rtol=1e-15)
+    continuous = PositionController(model, gains)
+    context = _fix(continuous, {"fuselage_state": np.zeros(12), "position_target": error})
+    context.SetContinuousState([0.0, -5.0, 0.0])
+    # ż = clip(e), held at the bound while the error pushes outward.
+    np.testing.assert_allclose(continuous.EvalTimeDerivatives(context).CopyToVector(), [0.3, 0.0, 0.1])
+    assert continuous.ToAutoDiffXdMaybe() is not None
+    # Flying at 0.5 m/s (above the 0.2 m/s limit): the integral holds.
+    moving = np.zeros(12)
+    moving[9] = 0.5
+    context = _fix(discrete, {"fuselage_state": moving, "position_target": error})
+    context.SetDiscreteState(np.array([1.0, -2.0, 3.0]))
+    np.testing.assert_allclose(discrete.EvalUniquePeriodicDiscreteUpdate(context).get_vector().CopyToVector(),
+                               [1.0, -2.0, 3.0], rtol=0)
+    # k_i = 0 (the paper's PD): no state at all.
+    assert PositionController(model, scenario.helicopter_control, h).CreateDefaultContext().num_total_states() == 0
+
+
+def test_position_integral_unstable_gain_is_refused():
+    scenario = Scenario()
+    scenario.helicopter_control.k_i_1_s3 = 1.5  # k_p k_v = 1.4
+    with pytest.raises(ConfigError, match=r"helicopter_control.k_i_1_s3: 1.5 makes the position loop unstable"):
+        scenario.validate()
 
 
 def test_block_D_inverts_the_rotational_dynamics(setup):

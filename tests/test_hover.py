@@ -5,9 +5,10 @@ import pytest
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDiff
 from pydrake.multibody.tree import JacobianWrtVariable
 
+from aerial_manip.config import Scenario
 from aerial_manip.frames import rotation_WH
 from aerial_manip.hover import (cross_coupling_ratio, hover_study, linearize_hover, make_hover_diagram,
-                                simulate_hover, step_metrics, trim_hover)
+                                simulate_hover, step_metrics, trim_and_linearize, trim_hover)
 from conftest import scenario_for
 
 
@@ -185,3 +186,20 @@ def test_turbulent_hover_simulation_moves_the_helicopter_within_bounds():
     assert 0.005 < moved < 0.3, moved
     attitude = np.degrees(np.abs(run.fuselage_state[:, :3] - hover.fuselage_state(trim.context)[:3]).max())
     assert attitude < 3.0, attitude
+
+
+def test_a_position_integral_adds_the_roots_of_its_characteristic_cubic():
+    """With k_i the position loop of each axis is s³ + k_v s² + k_p s + k_i (the fast inner
+    loops aside): the linearised hover has those roots, for x, y and z."""
+    scenario = Scenario()
+    scenario.helicopter_control.k_i_1_s3 = 0.2
+    result = trim_and_linearize(make_hover_diagram(scenario))
+    assert result.converged
+    assert len(result.state_names) == 33
+    assert sum("position_controller:integral" in name for name in result.state_names) == 3
+    gains = scenario.helicopter_control
+    eigenvalues = np.linalg.eigvals(result.linear.A())
+    for root in np.roots([1.0, gains.k_v_1_s, gains.k_p_1_s2, gains.k_i_1_s3]):
+        # Measured: within 1 % (the attitude loop's lag couples in); three axes each.
+        close = np.abs(eigenvalues - root) <= 0.02 * abs(root)
+        assert close.sum() >= 2 if root.imag == 0 else close.sum() >= 1, (root, sorted(eigenvalues, key=abs)[:8])

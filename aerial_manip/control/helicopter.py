@@ -146,6 +146,16 @@ def PositionController_(T):
         ``m a_xy`` (the measured horizontal force would tilt the helicopter against every
         arm motion, which C's torque part is there to keep the attitude from).
 
+        With ``k_i_1_s3`` > 0 the law is PID: ``a = k_p e + k_i z − k_v v`` with the integral
+        state z (3, m s, in W) of the error e = p_d − p, each axis' error clipped to
+        ``integral_error_limit_m`` and z held within ``integral_limit_m_s2 / k_i`` (so the
+        integral's acceleration stays within ± integral_limit_m_s2), and z frozen while the
+        measured speed is at or above ``integral_speed_limit_m_s`` (anti-windup: a hover's
+        offset is integrated, a moving target's lag is not). z is
+        continuous (ż = clip(e)) when ``integral_period_s`` is 0, else discrete, updated
+        every ``integral_period_s`` (the loop's sample period: z ← z + h clip(e)). With
+        k_i = 0 (the default, the paper's law) the system has no state.
+
         .. pydrake_system::
 
             name: PositionController
@@ -159,12 +169,25 @@ def PositionController_(T):
             - acceleration_target
         """
 
-        def _construct(self, model: HelicopterModel, gains: HelicopterControlConfig, converter=None):
+        def _construct(self, model: HelicopterModel, gains: HelicopterControlConfig, integral_period_s: float = 0.0,
+                       converter=None):
             LeafSystem_[T].__init__(self, converter)
-            self._model, self._gains = model, gains
+            self._model, self._gains, self._integral_period_s = model, gains, integral_period_s
             self._state_port = self.DeclareVectorInputPort("fuselage_state", FUSELAGE_STATE_SIZE)
             self._target_port = self.DeclareVectorInputPort("position_target", 3)
             inputs = {self._state_port.ticket(), self._target_port.ticket()}
+            self._integral = None  # "continuous", "discrete" or None (no integral action)
+            if gains.k_i_1_s3 > 0.0:
+                if integral_period_s > 0.0:
+                    self.DeclareDiscreteState(3)
+                    self.DeclarePeriodicDiscreteUpdateEvent(integral_period_s, 0.0, self._update_integral)
+                    self._integral = "discrete"
+                    inputs.add(self.all_state_ticket())
+                else:
+                    self.DeclareContinuousState(3)
+                    self._integral = "continuous"
+                    inputs.add(self.all_state_ticket())
+                self._z_limit = gains.integral_limit_m_s2 / gains.k_i_1_s3
             self._force_port = None
             if gains.compensator:
                 self._force_port = self.DeclareVectorInputPort("interaction_force", 3)
@@ -183,12 +206,43 @@ def PositionController_(T):
                                          prerequisites_of_calc=cached)
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._model, other._gains, converter=converter)
+            Impl._construct(self, other._model, other._gains, other._integral_period_s, converter=converter)
+
+        def continuous_state_names(self):
+            return ["integral_x", "integral_y", "integral_z"]
+
+        def _clipped_error(self, context):
+            """The error the integral integrates: clipped, and zero while the helicopter
+            moves at or above the speed limit."""
+            s = self._state_port.Eval(context)
+            limit = self._gains.integral_error_limit_m
+            e = np.clip(self._target_port.Eval(context) - s[3:6], -limit, limit)
+            speed_squared = s[9] * s[9] + s[10] * s[10] + s[11] * s[11]
+            return e if speed_squared < self._gains.integral_speed_limit_m_s ** 2 else 0.0 * e
+
+        def _integral_state(self, context):
+            if self._integral == "continuous":
+                return context.get_continuous_state_vector().CopyToVector()
+            return context.get_discrete_state_vector().CopyToVector()
+
+        def DoCalcTimeDerivatives(self, context, derivatives):
+            if self._integral != "continuous":  # Drake calls it with no continuous state too
+                return
+            z, e = self._integral_state(context), self._clipped_error(context)
+            # Held at its bound while the error pushes it further (anti-windup).
+            held = ((z >= self._z_limit) & (e > 0)) | ((z <= -self._z_limit) & (e < 0))
+            derivatives.get_mutable_vector().SetFromVector(np.where(held, 0.0 * e, e))
+
+        def _update_integral(self, context, discrete_state):
+            z = self._integral_state(context) + self._integral_period_s * self._clipped_error(context)
+            discrete_state.set_value(np.clip(z, -self._z_limit, self._z_limit))
 
         def _calc_lift_cache(self, context, value):
             s = self._state_port.Eval(context)
             error = self._target_port.Eval(context) - s[3:6]
             a = self._gains.k_p_1_s2 * error - self._gains.k_v_1_s * s[9:12]
+            if self._integral is not None:
+                a = a + self._gains.k_i_1_s3 * self._integral_state(context)
             if self._force_port is None:
                 m = self._model.total_mass_kg
                 f_x, f_y, f_z = m * a[0], m * a[1], m * (a[2] + self._model.gravity_m_s2)

@@ -272,15 +272,37 @@ def paper_checks(md, logs, phases, kin: TrueKinematics, wall: dict) -> dict:
 
 # After an abort the arm counts as released when the grasp coupling carries less than this, N.
 RELEASED_FORCE_N = 1.0
+# The distance check counts a sample once the position target has moved slower than
+# TARGET_SLOW_M_S for STATION_SETTLE_S: the PD loop's lag behind a moving target (k_v v / k_p,
+# 2.1 m at the 1.5 m/s cruise) is no loss of station; at 0.2 m/s it is 0.28 m, and it
+# decays as e^(−0.7 t) (ζ ω of the loop, 1/s) to an eighth in 3 s.
+STATION_SETTLE_S = 3.0
+TARGET_SLOW_M_S = 0.2
+
+
+def station_keeping_mask(t, position_target) -> np.ndarray:
+    """True where the position target has moved slower than TARGET_SLOW_M_S over the
+    preceding STATION_SETTLE_S (or since the start: the run starts on its target)."""
+    t, target = np.asarray(t, float), np.asarray(position_target, float)
+    speed = np.zeros(len(t))
+    if len(t) > 1:
+        speed[1:] = np.linalg.norm(np.diff(target, axis=0), axis=1) / np.maximum(np.diff(t), 1e-12)
+    fast = np.flatnonzero(speed >= TARGET_SLOW_M_S)
+    mask = np.ones(len(t), bool)
+    for k in fast:  # a fast sample spoils the samples within STATION_SETTLE_S after it
+        mask[k:np.searchsorted(t, t[k] + STATION_SETTLE_S, side="right")] = False
+    return mask
 
 
 def safety(md, logs, state, divergence: str | None) -> dict:
     """The run's ``safe`` flag from ground truth, and each of its conditions: no
     divergence; the true helicopter within ``mission.safe_distance_m`` of its position
-    target all along; no commanded joint torque beyond the LWR's effort limit; after an
+    target wherever it holds station (``station_keeping_mask``: the target still for
+    STATION_SETTLE_S); no commanded joint torque beyond the LWR's effort limit; after an
     abort, the gripper open and the grasp carrying < RELEASED_FORCE_N at the end (the pole
     let go of, stuck or not)."""
-    deviation = np.linalg.norm(logs["fuselage_state"][:, 3:6] - logs["position_target"], axis=1)
+    station = station_keeping_mask(logs["time"], logs["position_target"])
+    deviation = np.linalg.norm(logs["fuselage_state"][station, 3:6] - logs["position_target"][station], axis=1)
     am = md.am
     limits = np.array([am.plant.GetJointActuatorByName(j.name(), am.arm).effort_limit() for j in am.arm_joints])
     torque_ratio = np.abs(logs["arm_torque"]) / limits

@@ -18,10 +18,10 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Multiplexer
 
-from ..closed_loop import ArmSystems, HelicopterSystems, add_arm_controller, add_helicopter
+from ..closed_loop import ArmSystems, HelicopterSystems, add_arm_controller, add_helicopter, add_pole_environment
 from ..config import ConfigError, Scenario, coupled
 from ..disturbances import FuselageGust
-from ..environment import GraspCoupling, PoleGraspPoint, PoleJam
+from ..environment import PoleGraspPoint
 from ..faults import fault_windows
 from ..plant import AerialManipulator, add_aerial_manipulator
 from ..sensors.estimation import NavigationFilter, TargetTracker
@@ -102,24 +102,6 @@ def _add_sensors(builder: DiagramBuilder, am: AerialManipulator, mission: Missio
     return _Sensors(imu=imu, gps=gps, ft=ft, joints=joints, vision=vision, navigation=navigation, arm_state=arm_state)
 
 
-def _add_environment(builder: DiagramBuilder, am: AerialManipulator, scenario, time_step: float):
-    """The jam on the pole's slide (to the plant's generalized-force input) and the
-    grasp between tcp and pole (its spatial force returned for the applied forces)."""
-    plant, add = am.plant, builder.AddNamedSystem
-    jam = add("environment.pole_jam", PoleJam(scenario.scene, plant.num_velocities(), am.pole_slide.velocity_start(),
-                                              time_step))
-    builder.Connect(plant.get_state_output_port(am.scene), jam.GetInputPort("pole_state"))
-    builder.Connect(jam.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port())
-    pole = plant.GetBodyByName("pole", am.scene)
-    grasp_frame = plant.GetFrameByName("grasp_point", am.scene)
-    grasp = add("environment.grasp", GraspCoupling(
-        scenario.scene, int(am.frame_E.body().index()), am.frame_E.GetFixedPoseInBodyFrame().translation(),
-        int(pole.index()), grasp_frame.GetFixedPoseInBodyFrame().translation()))
-    builder.Connect(plant.get_body_poses_output_port(), grasp.GetInputPort("body_poses"))
-    builder.Connect(plant.get_body_spatial_velocities_output_port(), grasp.GetInputPort("body_spatial_velocities"))
-    return jam, grasp
-
-
 def _add_vision(builder: DiagramBuilder, am: AerialManipulator, mission: MissionScenario, sensors: _Sensors,
                 X_HC):
     """What the tracker sees (the true camera pose, the pole's true grasp point), and the
@@ -192,7 +174,8 @@ def make_mission_diagram(mission: MissionScenario, *, meshcat=None) -> MissionDi
     plant = am.plant
     ft_ideal = add_ft_sensor(builder, am)
     sensors = _add_sensors(builder, am, mission, ft_ideal)
-    jam, grasp = _add_environment(builder, am, scenario, time_step)
+    environment = add_pole_environment(builder, am, scenario, time_step)
+    jam, grasp = environment.jam, environment.grasp
     rates = mission.controller_rates
     forces = [grasp.GetOutputPort("spatial_force"), *turbulence_forces(builder, am, scenario)]
     if scenario.disturbance.enabled:  # the lateral gust (its start in mission time); no target sway here

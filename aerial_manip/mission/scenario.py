@@ -191,4 +191,8 @@ def _mission_defaults() -> Scenario:
     scenario.coupling = "full"
     # The arm reaches relative to the helicopter, with vision (paper sec. III).
     scenario.impedance.target_frame = "base"
+    # A slow position integral (time constant k_p / k_i = 5 s), as a flying helicopter has:
+    # with the PD law alone a model mass error δ sags the hover by δ g / k_p (0.15 m, the
+    # arrival tolerance, at 1.5 %), and a campaign's ±5 % model error failed the arrival.
+    scenario.helicopter_control.k_i_1_s3 = 0.2
     return scenario
