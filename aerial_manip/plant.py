@@ -1,4 +1,4 @@
-"""The aerial manipulator's continuous MultibodyPlant: fuselage, LWR arm, gripper, scene.
+"""The aerial manipulator's MultibodyPlant (continuous, or discrete for simulation): fuselage, arm, scene.
 
 Frames (Drake monogram notation): W world (z up); H fuselage (x forward, y left,
 z up, origin at the fuselage body's centre of mass); m the force/torque sensor

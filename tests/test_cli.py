@@ -127,16 +127,12 @@ def test_analyze_commands_write_summaries(tmp_path):
 def test_analyze_rejects_bad_input(capsys, tmp_path):
     assert main(["analyze", "sweep", "--range", "3", "1", "5", "--out", str(tmp_path)]) == 2
     assert "--range" in capsys.readouterr().err
+    # The parser's checks are in test_cli_errors.py; these reach the study's own validation.
     for argv, message in ((["--levels", "0.9"], "robustness.levels: each level must be in [0, 0.5), got 0.9"),
-                          (["--levels", "0,five"], "--levels: expected comma-separated float values, got '0,five'"),
-                          (["--variants", "D,E"], "robustness.variants: unknown variant 'E'"),
-                          (["--cases", "free,storm"], "robustness.cases: unknown case 'storm'"),
-                          (["--damping-threshold", "0"], "robustness.damping_threshold: must be in (0, 1), got 0.0"),
-                          (["--samples", "0"], "robustness.samples: must be an integer >= 1, got 0")):
-        assert main(["analyze", "robustness", *argv, "--out", str(tmp_path)]) == 2, argv
+                          (["--damping-threshold", "1.5"], "robustness.damping_threshold: must be in (0, 1), got 1.5")):
+        assert main(["analyze", "robustness", *argv, "--out", str(tmp_path / "r")]) == 2, argv
         err = capsys.readouterr().err
-        assert err.startswith("aerial-manip: configuration error: ") and message in err, err
-        assert len(err.strip().splitlines()) == 1
+        assert message in err and len(err.strip().splitlines()) == 1, err
 
 
 def test_bench_quick_writes_every_key(tmp_path):

@@ -94,3 +94,14 @@ def test_installed_copy_finds_its_models_and_draws_every_diagram(installed):
     drawn = sorted(path.name for path in out.glob("*.svg"))
     shipped = sorted(path.with_suffix(".svg").name for path in (target / "aerial_manip" / "diagrams_data").glob("*.yaml"))
     assert drawn == shipped and len(drawn) >= 10
+
+
+def test_installed_copy_ships_the_fault_catalogue(installed):
+    target, _, run = installed
+    result = run("-c", "from aerial_manip.mission.catalogue import CATALOGUE_DIR; "
+                       "print(CATALOGUE_DIR, len(list(CATALOGUE_DIR.glob('*.yaml'))))")
+    assert result.returncode == 0, result.stderr
+    folder, count = result.stdout.split()
+    assert Path(folder).is_relative_to(target)
+    source = Path(__file__).resolve().parents[1] / "aerial_manip" / "faults_catalogue"
+    assert int(count) == len(list(source.glob("*.yaml"))) >= 13  # 15 cases + expected.yaml
