@@ -118,6 +118,89 @@ def over_reference(rtf: dict, reference: dict) -> float:
     return rtf["median"] / reference["median"]
 
 
+# --- Where the mission's time goes --------------------------------------------------
+
+def _callback_owners(diagram) -> dict:
+    """The code object of every method of every Python system's class in ``diagram`` ->
+    the names of the systems that run it, joined by " | " (a base class's methods are
+    shared by every system of its subclasses)."""
+    owners: dict = {}
+    for system in diagram.GetSystems():
+        for cls in type(system).__mro__:
+            if cls.__module__.startswith("pydrake") or cls is object:
+                break
+            for member in vars(cls).values():
+                code = getattr(getattr(member, "__func__", member), "__code__", None)
+                if code is not None and system.get_name() not in owners.setdefault(code, []):
+                    owners[code].append(system.get_name())
+    return {code: " | ".join(names) for code, names in owners.items()}
+
+
+class _SystemClock:
+    """A ``sys.setprofile`` hook that charges the time between events to the innermost
+    system whose method is running, or to Drake (inside ``Eval`` and ``AdvanceTo``, which
+    may call back into other systems)."""
+
+    _DRAKE = "drake_and_dispatch"
+    # The calls through which Drake runs other systems' code (the rest of Drake's API that
+    # a method calls, e.g. SetFromVector, counts as that method's).
+    _REENTRANT = frozenset(("Eval", "EvalVectorInput", "EvalAbstractInput", "AdvanceTo", "Initialize"))
+
+    def __init__(self, owners: dict):
+        self._owners, self.seconds = owners, {}
+        self._stack, self._last = [self._DRAKE], time.perf_counter()
+
+    def __call__(self, frame, event, argument):
+        now = time.perf_counter()
+        top = self._stack[-1]
+        self.seconds[top] = self.seconds.get(top, 0.0) + now - self._last
+        if event == "call":
+            owner = self._owners.get(frame.f_code)
+            self._stack.append(owner if owner is not None else top)
+        elif event == "return":
+            if len(self._stack) > 1:
+                self._stack.pop()
+        elif event == "c_call":
+            reentrant = getattr(argument, "__name__", "") in self._REENTRANT
+            self._stack.append(self._DRAKE if reentrant else top)
+        elif event in ("c_return", "c_exception") and len(self._stack) > 1:
+            self._stack.pop()
+        self._last = time.perf_counter()
+
+
+def mission_step_costs(horizon_s: float) -> dict:
+    """Where a simulated millisecond of the default mission goes, over its first
+    ``horizon_s``: µs per simulated ms by system (``us_per_ms``: the time while a method
+    of that system runs, not counting its calls into Drake for other systems' values)
+    and ``drake_and_dispatch``: the rest (the plant, Drake's C++ systems and events, the
+    calls into Python). Each system's share is measured with a profile hook and applied
+    to the cost of the same run without it (``plain_us_per_ms``; ``profiled_us_per_ms``:
+    with it). The hook slows Python more than C++, so the Python systems' shares are
+    upper estimates and Drake's a lower one."""
+    import sys
+
+    md = make_mission_diagram(MissionScenario(duration_s=horizon_s))
+    start = time.perf_counter()
+    simulate_mission(md)
+    plain = time.perf_counter() - start
+    md = make_mission_diagram(MissionScenario(duration_s=horizon_s))
+    clock = _SystemClock(_callback_owners(md.diagram))
+    start = time.perf_counter()
+    sys.setprofile(clock)
+    try:
+        simulate_mission(md)
+    finally:
+        sys.setprofile(None)
+    total = time.perf_counter() - start
+    scale = 1e3 / horizon_s  # s over horizon_s -> µs per simulated ms
+    hooked = sum(clock.seconds.values())
+    # Each system's share of the hooked run, applied to the plain run's cost.
+    costs = {name: seconds / hooked * plain * scale
+             for name, seconds in sorted(clock.seconds.items(), key=lambda x: -x[1])}
+    return dict(horizon_s=horizon_s, us_per_ms=costs, profiled_us_per_ms=total * scale,
+                plain_us_per_ms=plain * scale)
+
+
 # --- Replay recording --------------------------------------------------------------
 
 
@@ -424,7 +507,7 @@ def run_bench(*, quick: bool = False, repeat: int = 3, out=None, soak_s: float |
         hover_rtf_coupling_full=hover_rtf_full, linearize_ms_coupling_full=linearize_full,
         kv_sweep_s=dict(points=points, serial=kv_serial, process_pool=kv_pool,
                         speedup=kv_serial["median"] / kv_pool["median"] if kv_pool["median"] > 0 else None),
-        mission_rtf=_stats(rtfs), mission_wall_s=_stats(wall),
+        mission_rtf=_stats(rtfs), mission_wall_s=_stats(wall), mission_step_costs=mission_step_costs(mission_s),
         peak_rss_mb=float(rss_mb),
         versions=dict(drake=maybe("drake"), numpy=np.__version__, mujoco=maybe("mujoco"),
                       python=platform.python_version()),
@@ -449,6 +532,7 @@ def format_bench(result: dict) -> str:
     for name, stats, target in rows:
         lines.append(f"{name:44s} {stats['min']:10.3f} {stats['median']:10.3f}  {target}")
     lines.append(f"{'peak_rss_mb':44s} {result['peak_rss_mb']:10.1f}")
+    lines.extend(format_step_costs(result["mission_step_costs"]))
     lines.extend(format_speed_figures(result))
     planar = result["scipy_planar"]
     lines.append(f"SciPy planar model ({planar['horizon_s']:.0f} s): max deviation "
@@ -473,6 +557,14 @@ def format_bench(result: dict) -> str:
                      f"{closed['mujoco_config']}; target ≤ 1)")
     lines.append(f"versions: {result['versions']}, cpus: {result['cpu_count']} ({result.get('cpu_model')})")
     return "\n".join(lines)
+
+
+def format_step_costs(costs: dict) -> list[str]:
+    """The mission's cost by system, a line each (µs per simulated ms)."""
+    lines = [f"mission cost by system over {costs['horizon_s']:g} s (µs per simulated ms, estimated; "
+             f"total {costs['plain_us_per_ms']:.0f}):"]
+    lines += [f"  {name:44s} {value:8.1f}" for name, value in costs["us_per_ms"].items()]
+    return lines
 
 
 def format_speed_figures(result: dict) -> list[str]:

@@ -116,6 +116,8 @@ def PoleJam_(T):
         def _discrete_update(self, context, state):
             x_s, loosened = self._state(context)
             slip, loosen = self._rates(context)
+            if slip == 0.0:
+                return  # stuck: the state (handed in at its current value) stays as it is
             state.get_mutable_vector().SetFromVector(
                 [x_s + self._time_step * slip, min(loosened + self._time_step * loosen, 1.0)])
 
@@ -124,6 +126,11 @@ def PoleJam_(T):
 
         def _calc_generalized(self, context, output):
             force = self.force(context)
+            if T is float:  # in place: no list of nv entries at every step
+                value = output.get_mutable_value()
+                value[:] = 0.0
+                value[self._index] = force
+                return
             value = [0.0 * force] * self._nv
             value[self._index] = force
             output.SetFromVector(value)

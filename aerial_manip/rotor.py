@@ -19,10 +19,11 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 import pydrake.math as drake_math
+from numba import njit
 
 from .config import RotorConfig
 from .faults import FaultWindow
-from .frames import FUSELAGE_STATE_SIZE, cross3, rotation_WH, skew
+from .frames import FUSELAGE_STATE_SIZE, rotation_WH, skew
 
 
 @dataclass(frozen=True)
@@ -174,6 +175,51 @@ def add_drag_and_damping(wrench, layout: RotorLayout, rotor: RotorConfig, thrust
     return wrench
 
 
+def lumped_rotor_wrench(wrench_per_state, h_H, drag_axis_H, drag_coefficient, rotational_damping,
+                        translational_damping, x, s):
+    """The lumped rotor's wrench on the fuselage: ([τ; f] about Ho in H, the same in W),
+    from the generated state ``x`` [lift, τx, τy, τz] and the fuselage state ``s``
+    [rpy, p_WH, w_WH_W, v_WH_W]: ``wrench_per_state @ x`` (6×4), the gyroscopic
+    ``−ω_H × h_H``, the drag torque ``−drag_coefficient · T^{3/2}`` about ``drag_axis_H``
+    (T = the lift state times the thrust per lift folded into the coefficient; 0: off)
+    and the linear damping of ω_H and v_H.
+
+    Written once for every scalar type (NumPy object arrays for AutoDiffXd and
+    Expression) and compiled with numba for float (``_LUMPED_ROTOR_WRENCH_FLOAT``): the
+    1 kHz step pays one call instead of a dozen small NumPy operations."""
+    sr, cr, sp, cp, sy, cy = np.sin(s[0]), np.cos(s[0]), np.sin(s[1]), np.cos(s[1]), np.sin(s[2]), np.cos(s[2])
+    R = np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                  [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                  [-sp, cp * sr, cp * cr]])
+    w_H = R[0] * 0.0  # 3 zeros of the scalar type
+    v_H = R[0] * 0.0
+    for i in range(3):
+        w_H[i] = R[0, i] * s[6] + R[1, i] * s[7] + R[2, i] * s[8]
+        v_H[i] = R[0, i] * s[9] + R[1, i] * s[10] + R[2, i] * s[11]
+    wrench = np.concatenate((w_H, w_H)) * 0.0
+    for i in range(6):
+        wrench[i] = (wrench_per_state[i, 0] * x[0] + wrench_per_state[i, 1] * x[1]
+                     + wrench_per_state[i, 2] * x[2] + wrench_per_state[i, 3] * x[3])
+    # −ω × h, then the options (zero coefficients: off).
+    wrench[0] = wrench[0] - (w_H[1] * h_H[2] - w_H[2] * h_H[1]) - rotational_damping * w_H[0]
+    wrench[1] = wrench[1] - (w_H[2] * h_H[0] - w_H[0] * h_H[2]) - rotational_damping * w_H[1]
+    wrench[2] = wrench[2] - (w_H[0] * h_H[1] - w_H[1] * h_H[0]) - rotational_damping * w_H[2]
+    if drag_coefficient != 0.0:
+        drag = drag_coefficient * x[0] * np.sqrt(x[0])
+        for i in range(3):
+            wrench[i] = wrench[i] - drag * drag_axis_H[i]
+    for i in range(3):
+        wrench[3 + i] = wrench[3 + i] - translational_damping * v_H[i]
+    wrench_W = wrench * 0.0
+    for i in range(3):
+        wrench_W[i] = R[i, 0] * wrench[0] + R[i, 1] * wrench[1] + R[i, 2] * wrench[2]
+        wrench_W[3 + i] = R[i, 0] * wrench[3] + R[i, 1] * wrench[4] + R[i, 2] * wrench[5]
+    return wrench, wrench_W
+
+
+_LUMPED_ROTOR_WRENCH_FLOAT = njit(cache=True)(lumped_rotor_wrench)
+
+
 def wrench_on_body(applied_force_type, spatial_force_type, body_index, wrench_H, R_WH):
     """The ExternallyAppliedSpatialForce (of the scalar type of ``applied_force_type``) that
     applies the wrench ``wrench_H`` = [τ; f] (N m, N; in H, about the body origin) to the
@@ -238,6 +284,8 @@ def RotorDynamics_(T):
             self._h_H = layout.angular_momentum_H(rotor)
             self._thrust_per_lift = layout.thrust_per_lift
             self._wrench_per_state = self._linear_wrench_map()
+            self._wrench_coefficients = self._option_coefficients()
+            self._wrench = _LUMPED_ROTOR_WRENCH_FLOAT if T is float else lumped_rotor_wrench
             # Template lookups cost ~5 µs each; the force is built at every stage.
             self._AppliedForce, self._SpatialForce = ExternallyAppliedSpatialForce_[T], SpatialForce_[T]
             self._body_index = BodyIndex(layout.fuselage_body_index)
@@ -337,6 +385,18 @@ def RotorDynamics_(T):
             W[:, 3] = self._layout.yaw_wrench_per_torque()
             return W
 
+        def _option_coefficients(self) -> tuple:
+            """(drag axis in H (3), drag coefficient (N m per N^{3/2} of lift; 0: off),
+            rotational damping (N m s/rad), translational damping (N s/m)) for
+            ``lumped_rotor_wrench``: ``add_drag_and_damping``'s options folded into numbers."""
+            rotor, axis, coefficient = self._rotor, np.zeros(3), 0.0
+            if rotor.drag_torque:
+                for _, n_H, sign in self._layout.lift_rotors:
+                    axis += sign * np.asarray(n_H)
+                # drag_torque(k T) = k^{3/2} drag_torque(T) for the per-rotor thrust k·lift.
+                coefficient = float(drag_torque(rotor, 1.0)) * self._thrust_per_lift ** 1.5
+            return axis, coefficient, float(rotor.rotational_damping_N_m_s), float(rotor.translational_damping_N_s_m)
+
         def quasi_steady_rate_moment_H(self, thrust: float) -> np.ndarray:
             """C (3×3, N m s/rad): the rotor's moment about Ho (in H) per body rate (in H):
             the gyroscope's −ω × h = [h×] ω, whatever the thrust (N per rotor; the
@@ -349,25 +409,28 @@ def RotorDynamics_(T):
             x = context.get_continuous_state_vector().CopyToVector()
             derivatives.get_mutable_vector().SetFromVector(self._rates * (self._command(context) - x))
 
+        def wrenches(self, context):
+            """([τ; f] about Ho in H, the same in W) from the generated state and the
+            fuselage motion (``lumped_rotor_wrench``)."""
+            x = self.generated(context)
+            s = np.asarray(self._fuselage_port.Eval(context))
+            return self._wrench(self._wrench_per_state, self._h_H, *self._wrench_coefficients, x, s)
+
         def wrench_H_and_rotation(self, context):
             """([τ; f] about Ho in H, R_WH) from the generated state and the fuselage motion."""
-            x = self.generated(context)
-            s = self._fuselage_port.Eval(context)
-            R_WH = rotation_WH(s[0:3])
-            w_H = R_WH.T @ s[6:9]
-            wrench = self._wrench_per_state @ x
-            wrench[:3] -= cross3(w_H, self._h_H)
-            add_drag_and_damping(wrench, self._layout, self._rotor, self._thrust_per_lift * x[0],
-                                 w_H, R_WH.T @ s[9:12])
-            return wrench, R_WH
+            wrench, _ = self.wrenches(context)
+            return wrench, rotation_WH(self._fuselage_port.Eval(context)[0:3])
 
         def _calc_wrench_H(self, context, output):
-            wrench, _ = self.wrench_H_and_rotation(context)
-            output.SetFromVector(wrench)
+            output.SetFromVector(self.wrenches(context)[0])
 
         def _calc_spatial_force(self, context, output):
-            wrench, R_WH = self.wrench_H_and_rotation(context)
-            output.set_value([wrench_on_body(self._AppliedForce, self._SpatialForce, self._body_index, wrench, R_WH)])
+            _, wrench_W = self.wrenches(context)
+            force = self._AppliedForce()
+            force.body_index = self._body_index
+            force.p_BoBq_B = np.zeros(3)
+            force.F_Bq_W = self._SpatialForce(tau=wrench_W[:3], f=wrench_W[3:])
+            output.set_value([force])
 
     return Impl
 

@@ -56,3 +56,18 @@ def test_soak_log_is_bit_identical_for_the_same_seed():
     assert log_hash(first) == log_hash(second)
     second["arm_state"][-1, 0] += 1e-15
     assert log_hash(first) != log_hash(second)
+
+
+def test_mission_step_costs_split_the_plain_run_among_the_systems():
+    from aerial_manip.bench import format_step_costs, mission_step_costs
+    costs = mission_step_costs(0.2)
+    shares = costs["us_per_ms"]
+    # The shares add up to the plain run's cost (a sum of ~25 positive numbers).
+    np.testing.assert_allclose(sum(shares.values()), costs["plain_us_per_ms"], rtol=1e-9)
+    assert all(value >= 0.0 for value in shares.values())
+    # Every 1 kHz Python system is charged something, and Drake's own part is there.
+    for name in ("drake_and_dispatch", "arm.impedance_controller", "helicopter.rotor", "environment.pole_jam",
+                 "sensors.navigation_filter"):
+        assert shares.get(name, 0.0) > 0.0, name
+    assert costs["profiled_us_per_ms"] > 0.0
+    assert format_step_costs(costs)[0].startswith("mission cost by system over 0.2 s")

@@ -211,3 +211,34 @@ def test_a_degraded_rotor_window_scales_the_limits():
     context.SetTime(2.0)
     assert degraded.limits_binding(context) == []
     assert degraded.ToAutoDiffXd() is not None
+
+
+@pytest.mark.parametrize("airframe", ["main_tail", "flettner"])
+def test_compiled_wrench_equals_the_generic_one_and_the_hand_sum(airframe):
+    """The float step's compiled ``lumped_rotor_wrench`` against its own Python source and
+    against the wrench summed by hand from its parts (``add_drag_and_damping``), at
+    rates and tilts far from hover, with every option on; AutoDiff gives the same values."""
+    from aerial_manip.frames import cross3, rotation_WH
+    from aerial_manip.rotor import _LUMPED_ROTOR_WRENCH_FLOAT, add_drag_and_damping, lumped_rotor_wrench
+    rotor, layout, config = _rotor(airframe, drag_torque=True, rotational_damping_N_m_s=3.0,
+                                   translational_damping_N_s_m=7.0)
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        x = np.r_[rng.uniform(500.0, 1800.0), rng.normal(0.0, 40.0, 3)]
+        s = np.r_[rng.normal(0.0, 0.4, 3), rng.normal(0.0, 5.0, 3), rng.normal(0.0, 1.0, 3), rng.normal(0.0, 4.0, 3)]
+        arguments = (rotor._wrench_per_state, rotor._h_H, *rotor._wrench_coefficients, x, s)
+        compiled_H, compiled_W = _LUMPED_ROTOR_WRENCH_FLOAT(*arguments)
+        generic_H, generic_W = lumped_rotor_wrench(*arguments)
+        R_WH = rotation_WH(s[0:3])
+        w_H = R_WH.T @ s[6:9]
+        by_hand = rotor._wrench_per_state @ x
+        by_hand[:3] -= cross3(w_H, rotor._h_H)
+        add_drag_and_damping(by_hand, layout, config, layout.thrust_per_lift * x[0], w_H, R_WH.T @ s[9:12])
+        # Sums of a few terms of up to ~2e3 N: rounding holds ~1e-12 of the wrench's size.
+        scale = np.linalg.norm(by_hand)
+        np.testing.assert_allclose(generic_H, by_hand, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(compiled_H, by_hand, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(compiled_W, np.r_[R_WH @ by_hand[:3], R_WH @ by_hand[3:]], rtol=0,
+                                   atol=1e-12 * scale)
+    context, wrench = _evaluate(rotor.ToAutoDiffXd(), x, s)
+    np.testing.assert_allclose([v.value() for v in wrench], compiled_H, rtol=0, atol=1e-12 * scale)

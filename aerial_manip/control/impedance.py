@@ -162,6 +162,7 @@ def CartesianImpedanceController_(T):
             self._law = lwr_kernel.COMPILED["impedance_law"] if T is float else lwr_kernel.impedance_law
             self._points = lwr_kernel.COMPILED["chain_points"] if T is float else lwr_kernel.chain_points
             self._target = lwr_kernel.COMPILED["target_in_world"] if T is float else lwr_kernel.target_in_world
+            self._step_law = lwr_kernel.COMPILED["impedance_torque"] if T is float else lwr_kernel.impedance_torque
             if T is float:
                 lwr_kernel.warm_up(self._chain, self._parameters)
             self._yaw_mode = config.mode == "yaw_axis"
@@ -175,13 +176,21 @@ def CartesianImpedanceController_(T):
             self._fuselage_port = self.DeclareVectorInputPort("fuselage_state", FUSELAGE_STATE_SIZE)
             self._target_port = self.DeclareVectorInputPort("ee_target", EE_TARGET_SIZE)
             states = {self._arm_port.ticket(), self._fuselage_port.ticket()}
+            law_inputs = states | {self._target_port.ticket(), self.all_parameters_ticket()}
+            # Every part of τ_d, for inspection (``torque_terms``); the step needs only the
+            # torque (and τ_ψ), which the lean cache entry computes without the parts.
             self._terms_cache = self.DeclareCacheEntry(
                 description="torque terms",
                 value_producer=ValueProducer(allocate=lambda: AbstractValue.Make(dict()),
                                              calc=self._calc_terms_cache),
-                prerequisites_of_calc=states | {self._target_port.ticket()})
+                prerequisites_of_calc=law_inputs)
+            self._step_cache = self.DeclareCacheEntry(
+                description="torque and yaw torque",
+                value_producer=ValueProducer(allocate=lambda: AbstractValue.Make((None, None)),
+                                             calc=self._calc_step_cache),
+                prerequisites_of_calc=law_inputs)
             self.DeclareVectorOutputPort("arm_torque", NUM_ARM_JOINTS, self._calc_torque,
-                                         prerequisites_of_calc={self._terms_cache.ticket()})
+                                         prerequisites_of_calc={self._step_cache.ticket()})
             self.DeclareVectorOutputPort("ee_position_error", 3, self._calc_position_error,
                                          prerequisites_of_calc=states | {self._target_port.ticket()})
             self.DeclareVectorOutputPort("cog_distance", 1, self._calc_cog_distance,
@@ -232,7 +241,13 @@ def CartesianImpedanceController_(T):
             return self._target(self._R_Hm, self._p_Hm, np.asarray(target), np.asarray(s), self._target_in_base)
 
         def _calc_torque(self, context, output):
-            output.SetFromVector(self.torque_terms(context)["total"])
+            output.SetFromVector(self._step_cache.Eval(context)[0])
+
+        def _calc_step_cache(self, context, value):
+            arm, s = self._inputs(context)
+            home = context.get_numeric_parameter(self._yaw_home_index)[0] if self._yaw_mode else 0.0
+            value.set_value(self._step_law(*self._chain_arrays, self._parameters, s, arm,
+                                           np.asarray(self._target_port.Eval(context)), self._target_in_base, home))
 
         def _yaw_target(self, context):
             if self._time_step > 0.0:
@@ -243,11 +258,11 @@ def CartesianImpedanceController_(T):
             """ψ̇_d (rad/s): the yaw joint's torque through its damping, limited, and held
             while ψ_d leads the measured ψ by more than the offset limit."""
             cfg = self._config
-            terms = self.torque_terms(context)
-            rate = terms["yaw_torque"] / cfg.yaw_joint_damping_N_m_s_rad
+            yaw_torque = self._step_cache.Eval(context)[1]
+            rate = yaw_torque / cfg.yaw_joint_damping_N_m_s_rad
             limit = cfg.yaw_rate_limit_rad_s
             rate = min(max(rate, T(-limit)), T(limit))
-            lead = wrap_angle(self._yaw_target(context) - terms["yaw"])
+            lead = wrap_angle(self._yaw_target(context) - self._fuselage_port.Eval(context)[2])
             if (lead > cfg.yaw_offset_limit_rad and rate > 0) or (
                     lead < -cfg.yaw_offset_limit_rad and rate < 0):
                 rate = 0.0 * rate

@@ -513,6 +513,18 @@ def target_in_world(R_Hm, p_Hm, target, fuselage_state, in_base):
     return p, _matmul(R_Wm, R_d, zero), v, w_W + _matvec(R_Wm, target[9:12], zero)
 
 
+def impedance_torque(R_Hm, p_Hm, R_PF, p_PF, axis, R_MC, p_MC, link_mass, link_com, tool_mass, tool_com, R_7E, p_7E,
+                     parameters, fuselage_state, arm_state, target, in_base, yaw_home):
+    """What the controller's step needs of ``impedance_law``: (τ_d (7, clipped), τ_ψ (the
+    yaw joint's null-space torque, mode yaw axis; 0 else)) for an ``ee_target`` [p, rpy,
+    v, w] in W or (``in_base``) in m. Compiled, the parts stay inside the kernel: nothing
+    else is boxed into Python objects at each step."""
+    p_d, R_d, v_d, w_d = target_in_world(R_Hm, p_Hm, target, fuselage_state, in_base)
+    terms = impedance_law(R_Hm, p_Hm, R_PF, p_PF, axis, R_MC, p_MC, link_mass, link_com, tool_mass, tool_com, R_7E,
+                          p_7E, parameters, fuselage_state, arm_state, p_d, R_d, v_d, w_d, yaw_home)
+    return terms[0], terms[14]
+
+
 def warm_up(chain: "ChainModel", parameters) -> None:
     """Compiles (or loads from numba's cache) the float kernels for the argument types of
     the controller's calls, so that no simulation pays it in its first step."""
@@ -523,11 +535,13 @@ def warm_up(chain: "ChainModel", parameters) -> None:
     p_d, R_d, v_d, w_d = COMPILED["target_in_world"](chain.R_Hm, chain.p_Hm, target, s, True)
     COMPILED["impedance_law"](*arrays, parameters, s, arm, p_d, R_d, v_d, w_d, 0.0)
     COMPILED["chain_points"](*arrays, s, arm[0:N_JOINTS])
+    for in_base in (False, True):
+        COMPILED["impedance_torque"](*arrays, parameters, s, arm, target, in_base, 0.0)
 
 
 _KERNEL_FUNCTIONS = ("_matmul", "_matvec", "_matTvec", "_cross", "_dot", "_axis_rotation", "_rotation_rpy",
                      "_solve_spd", "damped_pinv", "chain_kinematics", "point_jacobian", "gravity_compensation",
-                     "orientation_error", "impedance_law", "chain_points", "target_in_world")
+                     "orientation_error", "impedance_law", "chain_points", "target_in_world", "impedance_torque")
 
 
 def _compile() -> dict | None:
