@@ -475,10 +475,13 @@ class ControllerRates:
     """Rates of the sampled controllers in simulation diagrams (zero-order holds on their
     outputs), Hz. The LWR's joint torque interface runs at 1 kHz; the yaw loop is the
     helicopter's fastest (the paper: up to 300 Hz); attitude and position loops run
-    at typical flight-controller rates."""
+    at typical flight-controller rates. With the mission's 1 ms plant each default period
+    is a whole number of plant steps: a discrete plant sees its inputs only at its
+    steps, and an off-grid hold (300 Hz: 3.33 ms) adds event times of its own (a 20 %
+    dearer mission) for samples the plant cannot see between its steps."""
 
     arm_hz: float = 1000.0
-    yaw_hz: float = 300.0
+    yaw_hz: float = 250.0
     attitude_hz: float = 100.0
     position_hz: float = 50.0
 
