@@ -233,11 +233,11 @@ def replay_overhead(horizon_s: float, repeat: int) -> dict:
 STUDY_POSITION_STEP_M = (0.5, 0.5, 0.2)
 # The accuracy reference: RK5 with error control at this accuracy.
 STUDY_REFERENCE = SimulatorConfig(integration_scheme="runge_kutta5", accuracy=1e-10, max_step_size=0.01)
-# The continuous integrators compared with the default (RK3 at accuracy 1e-6).
+# The continuous integrators compared with the default (hover.simulate.DEFAULT_INTEGRATOR:
+# fixed-step RK2 at 5 ms).
 STUDY_CONTINUOUS = {
+    "rk3_1e-6": SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-6, max_step_size=0.1),
     "rk3_1e-4": SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-4, max_step_size=0.1),
-    "rk2_fixed_5ms": SimulatorConfig(integration_scheme="runge_kutta2", max_step_size=0.005,
-                                     use_error_control=False),
     "implicit_euler_1e-4": SimulatorConfig(integration_scheme="implicit_euler", accuracy=1e-4, max_step_size=0.1),
     "radau3_1e-4": SimulatorConfig(integration_scheme="radau3", accuracy=1e-4, max_step_size=0.1),
 }
@@ -259,7 +259,7 @@ def _deviation(run, reference) -> dict:
 def hover_integrator_study(horizon_s: float, scenario: Scenario | None = None) -> dict:
     """The hover closed loop after a position-target step (``STUDY_POSITION_STEP_M``)
     over ``horizon_s``: the real-time factor and the max deviation from a tight-tolerance
-    reference (``STUDY_REFERENCE``) of the default continuous run (RK3, accuracy 1e-6),
+    reference (``STUDY_REFERENCE``) of the default continuous run (fixed RK2, 5 ms),
     the discrete hovers (``STUDY_TIME_STEPS_S``) started from the same trim, and the
     continuous one under other integrators (``STUDY_CONTINUOUS``)."""
     scenario = scenario if scenario is not None else Scenario()
@@ -271,7 +271,7 @@ def hover_integrator_study(horizon_s: float, scenario: Scenario | None = None) -
         return simulate_hover(diagram, context, horizon_s, position_target=step, config=config)
 
     reference = run(STUDY_REFERENCE)
-    cases = {"continuous_rk3_1e-6 (default)": _deviation(run(), reference)}
+    cases = {"continuous_rk2_fixed_5ms (default)": _deviation(run(), reference)}
     for time_step in STUDY_TIME_STEPS_S:
         discrete = make_hover_diagram(scenario, time_step=time_step)
         cases[f"discrete_{1e3 * time_step:g}ms"] = _deviation(
@@ -282,6 +282,20 @@ def hover_integrator_study(horizon_s: float, scenario: Scenario | None = None) -
                 reference=dict(integrator="runge_kutta5", accuracy=STUDY_REFERENCE.accuracy,
                                rtf=float(reference.time[-1] / reference.wall_time_s)),
                 cases=cases)
+
+
+def hover_default_accuracy(horizon_s: float, scenario: Scenario | None = None) -> dict:
+    """The default hover integrator's max deviation (position m, attitude rad) from the
+    RK5 reference (``STUDY_REFERENCE``) over ``horizon_s`` after the study's position
+    step: what the bench's ``hover_rtf`` is bought with."""
+    scenario = scenario if scenario is not None else Scenario()
+    hover = make_hover_diagram(scenario)
+    trim = trim_and_linearize(hover).trim
+    step = np.asarray(STUDY_POSITION_STEP_M, float)
+    reference = simulate_hover(hover, trim.context, horizon_s, position_target=step, config=STUDY_REFERENCE)
+    case = _deviation(simulate_hover(hover, trim.context, horizon_s, position_target=step), reference)
+    return dict(horizon_s=horizon_s, max_position_dev_m=case["max_position_dev_m"],
+                max_attitude_dev_rad=case["max_attitude_dev_rad"])
 
 
 # --- The soak ----------------------------------------------------------------------
@@ -502,7 +516,7 @@ def run_bench(*, quick: bool = False, repeat: int = 3, out=None, soak_s: float |
 
     result = dict(
         date=time.strftime("%Y-%m-%d"), quick=quick, repeat=repeat,
-        hover_rtf=hover_rtf, hover_seconds=hover_s,
+        hover_rtf=hover_rtf, hover_seconds=hover_s, hover_accuracy=hover_default_accuracy(1.0 if quick else 5.0),
         linearize_ms=linearize, linearize_states=int(linear.A().shape[0]),
         hover_rtf_coupling_full=hover_rtf_full, linearize_ms_coupling_full=linearize_full,
         kv_sweep_s=dict(points=points, serial=kv_serial, process_pool=kv_pool,
@@ -521,7 +535,7 @@ def run_bench(*, quick: bool = False, repeat: int = 3, out=None, soak_s: float |
 
 
 def format_bench(result: dict) -> str:
-    rows = [("hover_rtf (10 s hover, continuous)", result["hover_rtf"], "≥ 50"),
+    rows = [("hover_rtf (%g s hover, continuous RK2 5 ms)" % result["hover_seconds"], result["hover_rtf"], "≥ 50"),
             ("linearize_ms (%d states)" % result["linearize_states"], result["linearize_ms"], "≤ 10"),
             ("hover_rtf, coupling full (impedance + C)", result["hover_rtf_coupling_full"], ""),
             ("linearize_ms, coupling full", result["linearize_ms_coupling_full"], ""),
@@ -576,7 +590,10 @@ def format_speed_figures(result: dict) -> list[str]:
                                                    for plant, stats in plants.items()))
     lines.append(f"mission_over_reference {result['mission_over_reference']:.3f} (discrete 1 ms), "
                  f"hover_over_reference {result['hover_over_reference']:.3f}, coupling full "
-                 f"{result['hover_coupling_full_over_reference']:.3f} (continuous RK2 1 ms)")
+                 f"{result['hover_coupling_full_over_reference']:.3f} (continuous RK2 1 ms); the hover's default "
+                 f"integrator within {result['hover_accuracy']['max_position_dev_m']:.1e} m, "
+                 f"{result['hover_accuracy']['max_attitude_dev_rad']:.1e} rad of RK5 1e-10 over "
+                 f"{result['hover_accuracy']['horizon_s']:g} s after a step")
     replay = result["replay"]
     lines.append(f"replay_overhead {100 * replay['replay_overhead']:+.1f} % over {replay['horizon_s']:g} s "
                  f"(wall {replay['wall_s_without']['median']:.2f} s without, {replay['wall_s_with']['median']:.2f} s "

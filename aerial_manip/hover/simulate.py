@@ -13,6 +13,13 @@ from ..frames import body_rates_series
 from ..safety import Divergence, Envelope, envelope_violation
 from .diagram import HoverDiagram
 
+# The default integrator of hover runs: fixed-step RK2 at 5 ms. Against an RK5 1e-10
+# reference after a 0.5 m step it keeps the fuselage within ~3e-6 m and the arm within
+# ~7e-5 rad (every airframe and coupling mode, with the gust), 3-10x faster than
+# error-controlled RK3 at 1e-6 (the bench's hover integrator study measures both).
+DEFAULT_INTEGRATOR = SimulatorConfig(integration_scheme="runge_kutta2", max_step_size=0.005,
+                                     use_error_control=False)
+
 # The exported outputs a hover run logs (those the diagram has).
 LOGGED_PORTS = ("fuselage_state", "arm_state", "ft_wrench", "arm_torque", "ee_position_error", "cog_distance")
 
@@ -39,7 +46,7 @@ class HoverRun:
 
 def simulate_hover(hover: HoverDiagram, context, duration_s: float, *,
                    position_target=None, log_period_s: float = 0.01,
-                   accuracy: float = 1e-6, envelope: Envelope | None = Envelope(),
+                   accuracy: float | None = None, envelope: Envelope | None = Envelope(),
                    config: SimulatorConfig | None = None) -> HoverRun:
     """Simulates the hover closed loop from ``context`` (not modified) for ``duration_s``.
 
@@ -48,8 +55,9 @@ def simulate_hover(hover: HoverDiagram, context, duration_s: float, *,
     ``divergence`` says when and why. The hover diagram is simulated as it is (it gets
     no parent diagram, so its contexts keep working with ``GetMyContextFromRoot``); the
     outputs are recorded after every integrator step and resampled onto a
-    ``log_period_s`` grid. ``config``: the integrator (scheme, step, accuracy, error
-    control) instead of the default error-controlled RK3 at ``accuracy``.
+    ``log_period_s`` grid. The integrator: ``config`` (scheme, step, accuracy, error
+    control) if given, else error-controlled RK3 at ``accuracy`` if given (short
+    transients logged finer than 5 ms), else ``DEFAULT_INTEGRATOR``.
     """
     diagram = hover.diagram
     run_context = context.Clone()
@@ -72,10 +80,10 @@ def simulate_hover(hover: HoverDiagram, context, duration_s: float, *,
         return EventStatus.DidNothing()
 
     simulator = Simulator(diagram, run_context)
-    if config is not None:
-        ApplySimulatorConfig(config, simulator)
-    else:
+    if config is None and accuracy is not None:
         simulator.get_mutable_integrator().set_target_accuracy(accuracy)
+    else:
+        ApplySimulatorConfig(config if config is not None else DEFAULT_INTEGRATOR, simulator)
     simulator.set_monitor(record)
     simulator.Initialize()
     start = time.perf_counter()
