@@ -189,8 +189,11 @@ def CartesianImpedanceController_(T):
                 value_producer=ValueProducer(allocate=lambda: AbstractValue.Make((None, None)),
                                              calc=self._calc_step_cache),
                 prerequisites_of_calc=law_inputs)
-            self.DeclareVectorOutputPort("arm_torque", NUM_ARM_JOINTS, self._calc_torque,
-                                         prerequisites_of_calc={self._step_cache.ticket()})
+            # Mode yaw_axis shares the law's result with ψ_d's rate (the cache); otherwise
+            # the output computes it directly (one callback a step fewer).
+            self.DeclareVectorOutputPort(
+                "arm_torque", NUM_ARM_JOINTS, self._calc_torque if self._yaw_mode else self._calc_torque_direct,
+                prerequisites_of_calc={self._step_cache.ticket()} if self._yaw_mode else law_inputs)
             self.DeclareVectorOutputPort("ee_position_error", 3, self._calc_position_error,
                                          prerequisites_of_calc=states | {self._target_port.ticket()})
             self.DeclareVectorOutputPort("cog_distance", 1, self._calc_cog_distance,
@@ -243,11 +246,18 @@ def CartesianImpedanceController_(T):
         def _calc_torque(self, context, output):
             output.SetFromVector(self._step_cache.Eval(context)[0])
 
-        def _calc_step_cache(self, context, value):
+        def _step(self, context):
+            """(τ_d (7), τ_ψ) at ``context``: ``lwr_kernel.impedance_torque``."""
             arm, s = self._inputs(context)
             home = context.get_numeric_parameter(self._yaw_home_index)[0] if self._yaw_mode else 0.0
-            value.set_value(self._step_law(*self._chain_arrays, self._parameters, s, arm,
-                                           np.asarray(self._target_port.Eval(context)), self._target_in_base, home))
+            return self._step_law(*self._chain_arrays, self._parameters, s, arm,
+                                  np.asarray(self._target_port.Eval(context)), self._target_in_base, home)
+
+        def _calc_step_cache(self, context, value):
+            value.set_value(self._step(context))
+
+        def _calc_torque_direct(self, context, output):
+            output.SetFromVector(self._step(context)[0])
 
         def _yaw_target(self, context):
             if self._time_step > 0.0:
