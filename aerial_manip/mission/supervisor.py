@@ -89,6 +89,24 @@ class SupervisorState:
     ft_unchanged: int = 0
     tcp_unchanged: int = 0
 
+    def __deepcopy__(self, memo) -> "SupervisorState":
+        # Every update copies the state three times (here and twice in Drake's abstract
+        # state): a field-by-field copy costs a tenth of the generic deepcopy. The lists
+        # hold lists, dicts of scalars, or arrays: one level down is all there is.
+        new = copy.copy(self)
+        for name, value in vars(self).items():
+            if isinstance(value, np.ndarray):
+                setattr(new, name, value.copy())
+            elif isinstance(value, list):
+                setattr(new, name, [_copy_entry(entry) for entry in value])
+        return new
+
+
+def _copy_entry(entry):
+    if isinstance(entry, (list, dict, np.ndarray)):
+        return entry.copy()
+    return entry
+
 
 def move_toward(current, goal, step: float) -> np.ndarray:
     """``current`` moved by at most ``step`` (m) toward ``goal``."""
