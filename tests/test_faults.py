@@ -124,6 +124,9 @@ def test_fault_case_is_safe_with_its_expected_response(name, tmp_path):
         assert summary["abort_reason"] and summary["safety"]["arm_released_after_abort"]
     for file in ("summary.json", "log.npz", "fig6_end_effector.png", "fig10_angular_rates.png"):
         assert (tmp_path / file).is_file(), file
+    # The summary reports the pole as flown: a jam fault's breakaway force, else the scene's.
+    jams = [fault.magnitude for fault in load_case(name).faults if fault.target == "pole"]
+    assert summary["breakaway_force_N"] == (jams[0] if jams else load_case(name).scenario.scene.breakaway_force_N)
 
 
 def test_station_keeping_counts_a_sample_once_the_target_has_stood_still():

@@ -156,7 +156,7 @@ def mission_summary(md: MissionDiagram, run: MissionRun, kin: TrueKinematics | N
         grasp_retries=int(state.grasp_retries),
         max_interaction_force_N=float(grasp_force.max()) if len(grasp_force) else 0.0,
         max_interaction_force_during_pull_N=float(grasp_force[pulling].max()) if pulling.any() else 0.0,
-        breakaway_force_N=md.mission.scenario.scene.breakaway_force_N,
+        breakaway_force_N=md.scenario.scene.breakaway_force_N,  # as flown (a pole_jam fault raises it)
         max_ft_force_change_estimated_N=float(state.max_force),
         **tracking_metrics(md, logs, phases, kin),
         helicopter_position_deviation_rms_m=rms(deviation, hovering),
