@@ -141,16 +141,17 @@ GRIPPER_MASS_KG = 1.3
 class ArmConfig:
     """The LWR arm under the fuselage."""
 
-    # Initial joint angles q1..q7, rad; empty (the default): the airframe's standard
-    # pose, ARM_POSES[airframe.name] (see Scenario.initial_arm_pose).
-    q0_rad: list[float] = field(default_factory=list)
+    # Initial joint angles q1..q7, rad: 7 values, or null (the default) for the airframe's
+    # standard pose, ARM_POSES[airframe.name] (see Scenario.initial_arm_pose); the joint
+    # limits are checked against the model's (plant.py).
+    q0_rad: typing.Optional[list[float]] = None
     # Mount the gripper on the flange.
     gripper: bool = True
     # An object held by the gripper (frame E); zero by default.
     payload: RigidPayload = field(default_factory=RigidPayload)
 
     def validate(self, path: str = "arm") -> None:
-        if len(self.q0_rad) != 0:
+        if self.q0_rad is not None:
             check_finite_vector(f"{path}.q0_rad", self.q0_rad, 7)
         self.payload.validate(f"{path}.payload")
         if self.payload.mass_kg > 0 and not self.gripper:
@@ -844,8 +845,8 @@ class Scenario:
     gravity_m_s2: float = 9.81
 
     def initial_arm_pose(self) -> list[float]:
-        """arm.q0_rad, or the airframe's standard pose (ARM_POSES) when it is empty, rad."""
-        if len(self.arm.q0_rad) != 0:
+        """arm.q0_rad, or the airframe's standard pose (ARM_POSES) when it is null, rad."""
+        if self.arm.q0_rad is not None:
             return [float(q) for q in self.arm.q0_rad]
         return list(ARM_POSES[self.airframe.name])
 
@@ -894,6 +895,24 @@ def coupled(scenario: Scenario) -> Scenario:
     return result.validate()
 
 
+def resolve_field_types(schema) -> None:
+    """Replaces the string annotations of ``schema``'s fields, and of the dataclasses
+    nested in it, by the types they name (in place, once per class).
+
+    A module with ``from __future__ import annotations`` (sensors/estimation.py) leaves
+    each ``Field.type`` a string; Drake's ``yaml_load_typed`` reads ``Field.type`` and
+    asserts (``AssertionError: <value>``) on a string, so such a section could not be loaded."""
+    if not dataclasses.is_dataclass(schema) or getattr(schema, "_field_types_resolved", None) is schema:
+        return
+    hints = typing.get_type_hints(schema)
+    for item in dataclasses.fields(schema):
+        item.type = hints[item.name]
+    schema._field_types_resolved = schema
+    for hint in hints.values():
+        for inner in (hint, *typing.get_args(hint)):
+            resolve_field_types(inner)
+
+
 def _check_keys(raw, schema, path: str) -> None:
     """Names the first unknown key or mistyped section of a raw YAML mapping."""
     if not isinstance(raw, dict):
@@ -904,31 +923,39 @@ def _check_keys(raw, schema, path: str) -> None:
         where = f"{path}.{key}" if path else str(key)
         if key not in names:
             fail(where, f"unknown key; allowed: {', '.join(names)}")
-        hint = hints[key]
+        hint, nullable = hints[key], ""
+        if typing.get_origin(hint) is typing.Union and type(None) in typing.get_args(hint):
+            if value is None:
+                continue
+            hint, nullable = next(a for a in typing.get_args(hint) if a is not type(None)), " or null"
         if dataclasses.is_dataclass(hint):
             _check_keys(value, hint, where)
-        elif hint is float and (isinstance(value, bool) or not isinstance(value, (int, float))):
-            fail(where, f"expected a number, got {value!r}")
-        elif hint == typing.Optional[float] and value is not None and (
-                isinstance(value, bool) or not isinstance(value, (int, float))):
-            fail(where, f"expected a number or null, got {value!r}")
+        elif hint is float and not _is_number(value):
+            fail(where, f"expected a number{nullable}, got {value!r}")
         elif hint is int and (isinstance(value, bool) or not isinstance(value, int)):
-            fail(where, f"expected an integer, got {value!r}")
+            fail(where, f"expected an integer{nullable}, got {value!r}")
         elif hint is bool and not isinstance(value, bool):
-            fail(where, f"expected true or false, got {value!r}")
+            fail(where, f"expected true or false{nullable}, got {value!r}")
         elif hint is str and not isinstance(value, str):
-            fail(where, f"expected a string, got {value!r}")
+            fail(where, f"expected a string{nullable}, got {value!r}")
         elif typing.get_origin(hint) is list and dataclasses.is_dataclass(typing.get_args(hint)[0]):
             # A list of sections (a mission's faults): each item is checked as its own section.
             if not isinstance(value, list):
-                fail(where, f"expected a list, got {value!r}")
+                fail(where, f"expected a list{nullable}, got {value!r}")
             for i, item in enumerate(value):
                 _check_keys(item, typing.get_args(hint)[0], f"{where}[{i}]")
         elif typing.get_origin(hint) is list:
-            if not isinstance(value, list) or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
-            ):
-                fail(where, f"expected a list of numbers, got {value!r}")
+            item = typing.get_args(hint)[0]
+            ok = {str: lambda v: isinstance(v, str),
+                  int: lambda v: isinstance(v, int) and not isinstance(v, bool)}.get(item, _is_number)
+            if not isinstance(value, list) or not all(ok(v) for v in value):
+                kind = {str: "strings", int: "integers"}.get(item, "numbers")
+                fail(where, f"expected a list of {kind}{nullable}, got {value!r}")
+
+
+def _is_number(value) -> bool:
+    """A YAML number (int or float; NaN and inf are numbers here, validate() refuses them)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 # A configuration file larger than this is not one (a YAML overlay is a few kB), bytes.
@@ -991,6 +1018,7 @@ def load_scenario(*, filename: str | Path | None = None, data: str | None = None
         _check_keys(raw, schema, "")
     except ConfigError as error:
         raise ConfigError(f"{source}: {error}") from None
+    resolve_field_types(schema)
     scenario = yaml_load_typed(schema=schema, data=text, defaults=copy.deepcopy(defaults))
     try:
         return scenario.validate()
