@@ -169,3 +169,20 @@ def test_mission_command_writes_results_and_replay(tmp_path):
     target = log["position_target"]
     speed = np.linalg.norm(target[-1] - target[0]) / (log["time"][-1] - log["time"][0])
     assert speed == pytest.approx(MissionScenario().mission.cruise_speed_m_s, rel=0.05)
+
+
+@pytest.mark.parametrize("duration", [0.001, 0.05])
+def test_a_short_mission_writes_its_summary_and_files(duration, tmp_path, capsys):
+    """Any positive duration finishes: the figures that need more samples are null, with why."""
+    out = tmp_path / "run"
+    assert main(["mission", "--duration", str(duration), "--no-replay", "--out", str(out)]) == 0
+    assert "Traceback" not in capsys.readouterr().err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["sim_time_s"] == pytest.approx(duration, rel=1e-6)
+    assert summary["divergence"] is None and summary["completed"] is False
+    assert summary["wall_torque_vibration_rms_Nm"] is None
+    assert "fewer than the 50 of the 0.1 s moving mean" in summary["torque_vibration_null_reason"]
+    assert summary["estimator"]["position_error_rms_m"] is None
+    assert "no sample after 0.5 s" in summary["estimator"]["null_reason"]
+    for name in ("log.npz", "fig6_end_effector.png", "fig8_joint_torques.png"):
+        assert (out / name).is_file()

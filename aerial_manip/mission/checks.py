@@ -117,7 +117,10 @@ def estimator_metrics(logs, phases) -> dict:
                                                                             "hover_close", "grasp"))
     p_HT_true = np.einsum("nji,nj->ni", R_true, logs["grasp_point_true"] - true[:, 3:6])
     tracker_error = np.linalg.norm(logs["p_HT_estimated"] - p_HT_true, axis=1)
+    logged = float(t[-1]) if len(t) else 0.0
     result = dict(
+        # Why the errors are null: no sample after the filter's first fixes.
+        null_reason=None if started.any() else f"no sample after 0.5 s (the run logged {logged:.3g} s)",
         attitude_error_rms_rad=rms(np.linalg.norm(attitude, axis=1), started),
         rate_error_rms_rad_s=rms(np.linalg.norm(rates, axis=1), started),
         gyro_error_rms_rad_s=rms(np.linalg.norm(logs["gyro"] - body_rates_series(true), axis=1), started),
@@ -163,12 +166,17 @@ def wall_metrics(md, logs, phases, kin: TrueKinematics) -> dict:
     t_tau, tau = logs["arm_torque_time"], logs["arm_torque"]
     contact_tau = np.interp(t_tau, t, contact.astype(float)) > 0.5
     pulling_tau = phase_mask(t_tau, phases, ("pull",)) & ~contact_tau
-    window = max(1, int(round(0.1 / float(np.median(np.diff(t_tau)))))) if len(t_tau) > 1 else 1
-    kernel = np.ones(window) / window
-    vibration = tau - np.array([np.convolve(column, kernel, mode="same") for column in tau.T]).T
+    window = max(1, int(round(0.1 / md.log_periods["arm_torque"])))
+    # The moving mean needs a whole window of samples: a shorter run has no vibration figure.
+    short = len(t_tau) < window
+    if not short:
+        kernel = np.ones(window) / window
+        vibration = tau - np.array([np.convolve(column, kernel, mode="same") for column in tau.T]).T
 
     def joint_rms(mask):
-        return [float(np.sqrt(np.mean(vibration[mask, j] ** 2))) for j in range(tau.shape[1])] if mask.sum() else None
+        if short or not mask.sum():
+            return None
+        return [float(np.sqrt(np.mean(vibration[mask, j] ** 2))) for j in range(tau.shape[1])]
 
     first = float(t[contact][0]) if contact.any() else None
     edges = np.diff(np.r_[0, contact.astype(int), 0])
@@ -178,7 +186,9 @@ def wall_metrics(md, logs, phases, kin: TrueKinematics) -> dict:
                 wall_contact_intervals_s=intervals,
                 wall_max_penetration_m=float(penetration.max()) if len(penetration) else 0.0,
                 wall_torque_vibration_rms_Nm=joint_rms(contact_tau),
-                pull_torque_vibration_rms_Nm=joint_rms(pulling_tau))
+                pull_torque_vibration_rms_Nm=joint_rms(pulling_tau),
+                torque_vibration_null_reason=(f"{len(t_tau)} joint-torque samples, fewer than the {window} of the "
+                                              "0.1 s moving mean" if short else None))
 
 
 def _correlation(a, b) -> float | None:
