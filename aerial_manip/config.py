@@ -52,23 +52,122 @@ def fail(path: str, message: str) -> typing.NoReturn:
     raise ConfigError(f"{path}: {message}")
 
 
-def check_finite_vector(path: str, values, size: int) -> None:
+def _is_real(value) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
+def check_finite_vector(path: str, values, size: int, *, bound: float = math.inf, why: str = "") -> None:
+    """``size`` finite numbers, each of magnitude <= ``bound`` (``why``: the bound's reason)."""
+    if not isinstance(values, (list, tuple, np.ndarray)):
+        fail(path, f"expected a list of {size} numbers, got {values!r}")
     if len(values) != size:
         fail(path, f"expected {size} values, got {len(values)}")
-    if not all(math.isfinite(v) for v in values):
+    if not all(_is_real(v) and math.isfinite(v) for v in values):
         fail(path, f"values must be finite, got {list(values)}")
+    if any(abs(v) > bound for v in values):
+        fail(path, f"each value must be within ±{bound:g}{f' ({why})' if why else ''}, got {list(values)}")
 
 
 def check_finite(path: str, value: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) or not math.isfinite(value):
+    if not _is_real(value) or not math.isfinite(value):
         fail(path, f"must be a finite number, got {value!r}")
 
 
 def check_positive(path: str, value: float, *, allow_zero: bool = False) -> None:
-    ok = value >= 0 if allow_zero else value > 0
-    if not (math.isfinite(value) and ok):
+    ok = _is_real(value) and (value >= 0 if allow_zero else value > 0)
+    if not (ok and math.isfinite(value)):
         bound = ">= 0" if allow_zero else "> 0"
         fail(path, f"must be finite and {bound}, got {value}")
+
+
+def check_range(path: str, value: float, low: float, high: float, *, why: str = "",
+                low_open: bool = False, high_open: bool = False) -> None:
+    """A finite number in [low, high] (an end excluded with ``low_open``/``high_open``);
+    the message gives the interval and ``why`` (the bound's physical reason)."""
+    inside = _is_real(value) and math.isfinite(value) and (
+        (low < value if low_open else low <= value) and (value < high if high_open else value <= high))
+    if not inside:
+        interval = f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
+        fail(path, f"must be in {interval}{f' ({why})' if why else ''}, got {value!r}")
+
+
+def check_at_most(path: str, value: float, high: float, *, why: str, allow_zero: bool = False) -> None:
+    """check_positive with an upper bound: in (0, high] ([0, high] with ``allow_zero``);
+    ``why``: the unit and the bound's physical reason."""
+    check_positive(path, value, allow_zero=allow_zero)
+    if value > high:
+        fail(path, f"must be at most {high:g} ({why}), got {value!r}")
+
+
+# Physical bounds shared by several sections (each field's comment refers to them).
+# The fastest control cycle aboard is the LWR's 1 kHz joint loop (the helicopter's loops
+# run at 50-300 Hz, ControllerRates): a loop gain k (1/s) with k·Δt >= 1 at Δt = 1 ms is
+# faster than any sampled controller here can realise (at k·Δt >= 2 the sampled loop is
+# unstable), so a first-order gain is bounded by 1/Δt and a second-order one (1/s²) by 1/Δt².
+FASTEST_CONTROL_PERIOD_S = 0.001
+# The rotor and wind models are hover models, first order in the advance ratio
+# μ = V/(ΩR) (turbulence.py): flight speeds and winds relative to the air are bounded by
+# μ <= 0.1 (16.7 m/s on the main-tail's 1.6 m, 104.7 rad/s rotor; 15.2 m/s on the Flettner's).
+MAX_ADVANCE_RATIO = 0.1
+# Sensor-class limits: the largest noise (1σ) or bias of any sensor of each class, field
+# by field (the worst parts of the class, 10-50x the defaults' datasheet values); a larger
+# value describes no such sensor. Used by the sensors' and estimators' validate().
+SENSOR_CLASS_LIMITS = {
+    # IMU, MEMS AHRS class (defaults: Xsens MTi): consumer AHRS hold 1-2° attitude, their
+    # gyros drift up to ±5 °/s at turn-on and their accelerometers ±80 mg.
+    "imu": dict(angle_noise_std_rad=0.1, gyro_noise_std_rad_s=0.1, gyro_bias_rad_s=0.1,
+                gyro_bias_std_rad_s=0.1, accel_noise_std_m_s2=1.0, accel_bias_m_s2=1.0,
+                accel_bias_std_m_s2=1.0),
+    # GPS: a standalone (non-RTK) receiver, 2-5 m and 0.1-0.2 m/s (1σ).
+    "gps": dict(position_noise_std_m=10.0, velocity_noise_std_m_s=1.0),
+    # F/T (ATI Delta class): noise and bias within the 330 N / 30 N m sensing range.
+    "ft": dict(force_noise_std_N=330.0, torque_noise_std_N_m=30.0, force_bias_N=330.0, torque_bias_N_m=30.0),
+    # LWR joint sensors: 0.01 rad is 1 cm at 1 m reach, 200x the arm's repeatability; the
+    # torque noise at most the wrist joints' 38 N m rating.
+    "joints": dict(position_noise_std_rad=0.01, velocity_noise_std_rad_s=0.5, torque_noise_std_N_m=38.0),
+    # Camera tracker at a few metres: a 1 m or 0.1 rad (6°) error tracks nothing.
+    "vision": dict(position_noise_std_m=1.0, orientation_noise_std_rad=0.1),
+    # The estimators' initial uncertainties and random walks: the GPS class's 10 m, 10 m/s,
+    # any attitude (π rad); walks of 1 unit/√s are 100x the sensors' own.
+    "estimator": dict(initial_position_std_m=10.0, initial_velocity_std_m_s=10.0, initial_attitude_std_rad=math.pi,
+                      gyro_bias_walk_rad_s_sqrt_s=1.0, accel_bias_walk_m_s2_sqrt_s=1.0, process_noise_scale=100.0),
+    "tracker": dict(target_walk_m_sqrt_s=1.0, velocity_error_walk_m_s_sqrt_s=1.0,
+                    initial_velocity_error_std_m_s=10.0, initial_std_m=10.0),
+}
+
+
+def check_sensor_limits(path: str, config, sensor_class: str) -> None:
+    """Each field of ``config`` named in SENSOR_CLASS_LIMITS[sensor_class]: a number in
+    [0, limit], or a 3-vector of magnitudes <= limit (a bias)."""
+    for name, limit in SENSOR_CLASS_LIMITS[sensor_class].items():
+        value, why = getattr(config, name), f"the {sensor_class} sensor class's limit, config.SENSOR_CLASS_LIMITS"
+        if isinstance(value, (list, tuple)):
+            check_finite_vector(f"{path}.{name}", value, 3, bound=limit, why=why)
+        else:
+            check_at_most(f"{path}.{name}", value, limit, allow_zero=True, why=why)
+
+
+# ISO 80000-3 standard gravity, m/s²; a scenario's gravity is at most twice it (Scenario).
+STANDARD_GRAVITY_M_S2 = 9.80665
+MAX_GRAVITY_M_S2 = 2.0 * STANDARD_GRAVITY_M_S2
+KNOT_M_S = 0.514444
+# The largest gust force on the fuselage, N: twice the side force of a severe (45 kt =
+# 23.2 m/s, MIL-F-8785C) gust on the largest side drag area here (flettner 1.28 m²:
+# ½ ρ V² C_D A = 420 N).
+MAX_GUST_FORCE_N = 1000.0
+# Fuselage drag areas, m² (the 1.6 m main rotor's disc, 8 m², bounds what the airframe
+# presents), and centres of pressure, m from Ho (the bluff components of models/README.md
+# §5 lie within ±1 m of Ho).
+MAX_DRAG_AREA_M2 = 10.0
+MAX_CENTRE_OF_PRESSURE_M = 2.0
+# Half the narrowest LWR joint range (joints 2, 4, 6: ±120°, models/README.md §2.3), rad.
+LWR_NARROWEST_HALF_RANGE_RAD = math.radians(120.0)
+# The LWR's reach from the shoulder (joint 2) to the tcp: 0.40 + 0.39 m links, 0.078 m
+# flange, 0.135 m gripper (models/README.md §1), m; and the tcp speed the slowest joint
+# (110 °/s = 1.92 rad/s, joints 1-2) gives at that reach, m/s: no tcp target can be
+# further or move faster.
+LWR_REACH_M = 1.0
+LWR_MAX_TCP_SPEED_M_S = 1.9
 
 
 def check_rotational_inertia(path: str, moments_products) -> None:
@@ -152,7 +251,8 @@ class ArmConfig:
 
     def validate(self, path: str = "arm") -> None:
         if self.q0_rad is not None:
-            check_finite_vector(f"{path}.q0_rad", self.q0_rad, 7)
+            check_finite_vector(f"{path}.q0_rad", self.q0_rad, 7, bound=math.pi,
+                                why="no LWR joint turns past ±170°; plant.py checks each joint's limits")
         self.payload.validate(f"{path}.payload")
         if self.payload.mass_kg > 0 and not self.gripper:
             fail(f"{path}.payload", "a payload needs the gripper (arm.gripper: true)")
@@ -412,6 +512,10 @@ class RotorConfig:
 class HelicopterControlConfig:
     """Position, orientation (paper Fig. 4) and yaw loops of the helicopter."""
 
+    # Every gain > 0 and, as a loop rate, below what the fastest control cycle aboard
+    # realises (FASTEST_CONTROL_PERIOD_S: k <= 1/Δt, k_p <= 1/Δt²); a mission also bounds
+    # each by its own loop's sample rate (MissionScenario: k·T < 1). No tighter bound here:
+    # the stability studies sweep the gains into instability on purpose.
     # Position gain: desired acceleration per metre of position error, 1/s².
     k_p_1_s2: float = 1.0
     # Outer velocity gain k_v of the paper's sec. II (v̇ = -k_v v), 1/s.
@@ -420,12 +524,16 @@ class HelicopterControlConfig:
     # nominal model's mass error δ sags a PD-held hover by δ g / k_p (≈ 0.5 m at 5 %);
     # the integral removes it. Stable with k_p and k_v while k_i < k_p k_v (Routh).
     k_i_1_s3: float = 0.0
-    # Anti-windup: each axis' error entering the integral clipped to this, m, and the
-    # integral's acceleration k_i ∫e to ± integral_limit_m_s2 (≈ 10 % of g: a 10 % mass error).
+    # Anti-windup: each axis' error entering the integral clipped to this, m (no upper
+    # bound: the integral's output is bounded below), and the integral's acceleration k_i ∫e
+    # to ± integral_limit_m_s2 (≈ 10 % of g: a 10 % mass error), at most MAX_GRAVITY_M_S2's
+    # g0 (the whole weight: the integral stands for a model mass error, not for the lift).
     integral_error_limit_m: float = 0.5
     integral_limit_m_s2: float = 1.0
     # The integral runs only while the measured speed is below this, m/s: in a hover, not
     # while the helicopter flies after a moving target (the PD's lag k_v v / k_p is no offset).
+    # At most the airframe's speed limit (MAX_ADVANCE_RATIO; Scenario.validate): above it
+    # the integral would never freeze.
     integral_speed_limit_m_s: float = 0.2
     # Orientation gain K_q (roll, pitch): desired angle rate per rad of error, 1/s.
     k_q_1_s: float = 6.0
@@ -445,14 +553,19 @@ class HelicopterControlConfig:
     compensator: bool = False
 
     def validate(self, path: str = "helicopter_control") -> None:
-        for name in ("k_p_1_s2", "k_v_1_s", "k_q_1_s", "k_u_1_s", "k_yaw_1_s", "k_yaw_rate_1_s"):
-            check_positive(f"{path}.{name}", getattr(self, name))
+        fastest = 1.0 / FASTEST_CONTROL_PERIOD_S
+        why = f"a loop faster than the {fastest:g} Hz of the fastest control cycle aboard"
+        for name in ("k_v_1_s", "k_q_1_s", "k_u_1_s", "k_yaw_1_s", "k_yaw_rate_1_s"):
+            check_at_most(f"{path}.{name}", getattr(self, name), fastest, why=f"1/s; above: {why}")
+        check_at_most(f"{path}.k_p_1_s2", self.k_p_1_s2, fastest ** 2, why=f"1/s^2; above: {why}")
         check_positive(f"{path}.k_i_1_s3", self.k_i_1_s3, allow_zero=True)
         if self.k_i_1_s3 >= self.k_p_1_s2 * self.k_v_1_s:
             fail(f"{path}.k_i_1_s3", f"{self.k_i_1_s3} makes the position loop unstable: it needs k_i < k_p k_v "
                  f"= {self.k_p_1_s2 * self.k_v_1_s:g} 1/s³ (Routh, s³ + k_v s² + k_p s + k_i)")
-        for name in ("integral_error_limit_m", "integral_limit_m_s2", "integral_speed_limit_m_s"):
+        for name in ("integral_error_limit_m", "integral_speed_limit_m_s"):
             check_positive(f"{path}.{name}", getattr(self, name))
+        check_at_most(f"{path}.integral_limit_m_s2", self.integral_limit_m_s2, STANDARD_GRAVITY_M_S2,
+                      why="m/s^2; g0: the integral stands for a model mass error, at most the whole weight")
         if self.decoupling not in DECOUPLINGS:
             fail(f"{path}.decoupling",
                   f"unknown decoupling {self.decoupling!r}; allowed: {', '.join(DECOUPLINGS)}")
@@ -557,7 +670,10 @@ class ImpedanceConfig:
     # "yaw_axis": 8 DoF (Flettner, Fig. 3), helicopter yaw is the first joint and the
     # CoG is pulled toward the yaw axis (output ``yaw_target`` drives the yaw loop).
     mode: str = "plane"
-    # K_x, diagonal in the arm-base axes m: [x, y, z] N/m, then [rx, ry, rz] N m/rad.
+    # K_x, diagonal in the arm-base axes m: [x, y, z] N/m, then [rx, ry, rz] N m/rad; each
+    # > 0, no upper bound: the commanded torque is clipped to the joints' effort limits
+    # (torque_limit_fraction), and a stiffness the 1 kHz loop cannot hold diverges, which
+    # the run reports (studies use stiffer gains to saturate the joints on purpose).
     stiffness_diag: list[float] = field(
         default_factory=lambda: [800.0, 800.0, 800.0, 60.0, 60.0, 60.0])
     # D_x, diagonal in m: [x, y, z] N s/m, then [rx, ry, rz] N m s/rad. Damping ratio
@@ -588,7 +704,8 @@ class ImpedanceConfig:
     null_space_damping_N_m_s_rad: float = 4.0
     # Joint-limit avoidance in the null space: a spring pushes each joint back once it is
     # within the margin of its limit (the continuous plant does not enforce the limits),
-    # N m/rad (0: off), and the margin, rad.
+    # N m/rad (0: off), and the margin, rad: at most half the narrowest joint range
+    # (LWR_NARROWEST_HALF_RANGE_RAD, joints 2, 4, 6: ±120°), else the spring acts on every pose.
     joint_limit_stiffness_N_m_rad: float = 100.0
     joint_limit_margin_rad: float = 0.25
     # λ of the damped pseudo-inverse J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹ (0: Moore–Penrose), in the
@@ -640,9 +757,11 @@ class ImpedanceConfig:
                     fail(f"{path}.{name}[{i}]",
                           f"must be > 0 ({matrix} symmetric positive definite), got {value}")
         for name in ("cog_stiffness_N_m", "cog_damping_N_s_m", "null_space_damping_N_m_s_rad",
-                     "pinv_damping", "torque_lag_s", "joint_limit_stiffness_N_m_rad",
-                     "joint_limit_margin_rad"):
+                     "pinv_damping", "torque_lag_s", "joint_limit_stiffness_N_m_rad"):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
+        check_at_most(f"{path}.joint_limit_margin_rad", self.joint_limit_margin_rad, LWR_NARROWEST_HALF_RANGE_RAD,
+                      allow_zero=True, why="rad; half the narrowest joint range, ±120°: beyond it the spring acts "
+                                           "on every pose")
         check_finite_vector(f"{path}.plane_normal_H", self.plane_normal_H, 3)
         if np.linalg.norm(self.plane_normal_H) == 0.0:
             fail(f"{path}.plane_normal_H", "must not be the zero vector")
@@ -666,20 +785,24 @@ class DisturbanceConfig:
 
     # Apply the gust and the end-effector target motion.
     enabled: bool = False
-    # Lateral gust on the fuselage: a (1 − cos) pulse of this peak force along W y, N.
+    # Lateral gust on the fuselage: a (1 − cos) pulse of this peak force along W y, N;
+    # |peak| <= MAX_GUST_FORCE_N.
     gust_peak_N: float = 80.0
     # Gust start and duration, s.
     gust_start_s: float = 1.0
     gust_duration_s: float = 2.0
-    # Slow end-effector target motion along W y: amplitude (m) and period (s) of
-    # a (1 − cos) sway that starts at rest at ``target_start_s``.
+    # Slow end-effector target motion along W y: amplitude (m; |A| <= LWR_REACH_M, the
+    # arm's reach) and period (s) of a (1 − cos) sway that starts at rest at
+    # ``target_start_s``. The start times have no upper bound: a later start only never comes.
     target_amplitude_m: float = 0.05
     target_period_s: float = 8.0
     target_start_s: float = 0.5
 
     def validate(self, path: str = "disturbance") -> None:
-        if not math.isfinite(self.gust_peak_N) or not math.isfinite(self.target_amplitude_m):
-            fail(path, "gust_peak_N and target_amplitude_m must be finite")
+        check_range(f"{path}.gust_peak_N", self.gust_peak_N, -MAX_GUST_FORCE_N, MAX_GUST_FORCE_N,
+                    why="N; twice the side force of a severe 45-kt gust on the fuselage")
+        check_range(f"{path}.target_amplitude_m", self.target_amplitude_m, -LWR_REACH_M, LWR_REACH_M,
+                    why="m; the LWR's reach")
         for name in ("gust_start_s", "target_start_s"):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
         for name in ("gust_duration_s", "target_period_s"):
@@ -734,18 +857,22 @@ class AirframeAerodynamics:
     """
 
     # Equivalent flat-plate areas Σ C_D A of the fuselage (bluff components of
-    # models/README.md §5 projected along x_H, y_H, z_H), m².
+    # models/README.md §5 projected along x_H, y_H, z_H), m²; each at most
+    # MAX_DRAG_AREA_M2 (the main rotor's disc, π 1.6² = 8 m², bounds what the airframe presents).
     fuselage_drag_area_m2: list[float] = field(default_factory=lambda: [0.41, 1.13, 0.87])
     # Where the x, y and z drag forces act (centroids of those C_D A), in H, m:
-    # [x, y, z] of the x-force, then of the y-force, then of the z-force (9 values).
+    # [x, y, z] of the x-force, then of the y-force, then of the z-force (9 values), each
+    # within ±MAX_CENTRE_OF_PRESSURE_M of Ho: on the airframe.
     fuselage_centre_of_pressure_H_m: list[float] = field(default_factory=lambda: [
         0.07, 0.0, -0.06, -0.21, 0.0, 0.0, -0.06, 0.0, -0.05])
 
     def validate(self, path: str) -> None:
         check_finite_vector(f"{path}.fuselage_drag_area_m2", self.fuselage_drag_area_m2, 3)
         for i, value in enumerate(self.fuselage_drag_area_m2):
-            check_positive(f"{path}.fuselage_drag_area_m2[{i}]", value, allow_zero=True)
-        check_finite_vector(f"{path}.fuselage_centre_of_pressure_H_m", self.fuselage_centre_of_pressure_H_m, 9)
+            check_at_most(f"{path}.fuselage_drag_area_m2[{i}]", value, MAX_DRAG_AREA_M2, allow_zero=True,
+                          why="m^2; the main rotor's disc bounds what the airframe presents")
+        check_finite_vector(f"{path}.fuselage_centre_of_pressure_H_m", self.fuselage_centre_of_pressure_H_m, 9,
+                            bound=MAX_CENTRE_OF_PRESSURE_M, why="m from Ho: on the airframe")
 
 
 @dataclass
@@ -759,14 +886,16 @@ class TurbulenceConfig:
     enabled: bool = False
     # Turbulence intensity, one of TURBULENCE_W20_KT: W20 = 15 / 30 / 45 kt.
     intensity: str = "light"
-    # W20 in m/s to use instead of the intensity's (0: use ``intensity``), m/s.
+    # W20 in m/s to use instead of the intensity's (0: use ``intensity``), m/s; at most
+    # severe's 45 kt (23.2 m/s), where MIL-F-8785C's low-altitude intensities end.
     wind_speed_at_20ft_m_s: float = 0.0
     # Height above ground of the scale laws, m, within TURBULENCE_ALTITUDE_RANGE_M
     # (10-1000 ft); the hover over the pole is ~10 m up.
     altitude_m: float = 10.0
     # Mean wind in W, m/s: horizontal (z = 0), |V| >= TURBULENCE_MIN_MEAN_WIND_M_S. It
     # carries the frozen turbulence past the helicopter (Taylor, V = |mean wind|). Default:
-    # a 3 m/s headwind for the helicopter at yaw 0 (it blows toward -x_W).
+    # a 3 m/s headwind for the helicopter at yaw 0 (it blows toward -x_W). |V| at most the
+    # airframe's speed limit (MAX_ADVANCE_RATIO: the hover models' airspeed; Scenario.validate).
     mean_wind_W_m_s: list[float] = field(default_factory=lambda: [-3.0, 0.0, 0.0])
     # The wind (mean and turbulence) is zero until start_s, then fades in over ramp_s with
     # a raised cosine, s.
@@ -797,7 +926,9 @@ class TurbulenceConfig:
         if self.intensity not in TURBULENCE_W20_KT:
             fail(f"{path}.intensity", f"unknown intensity {self.intensity!r}; "
                  f"allowed: {', '.join(TURBULENCE_W20_KT)}")
-        check_positive(f"{path}.wind_speed_at_20ft_m_s", self.wind_speed_at_20ft_m_s, allow_zero=True)
+        check_at_most(f"{path}.wind_speed_at_20ft_m_s", self.wind_speed_at_20ft_m_s,
+                      TURBULENCE_W20_KT["severe"] * KNOT_M_S, allow_zero=True,
+                      why="m/s; MIL-F-8785C's low-altitude intensities end at severe, 45 kt")
         low, high = TURBULENCE_ALTITUDE_RANGE_M
         if not (math.isfinite(self.altitude_m) and low <= self.altitude_m <= high):
             fail(f"{path}.altitude_m", f"must be in [{low}, {high}] m (10-1000 ft, the low-altitude "
@@ -841,7 +972,8 @@ class Scenario:
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     arm_swing: ArmSwingConfig = field(default_factory=ArmSwingConfig)
     turbulence: TurbulenceConfig = field(default_factory=TurbulenceConfig)
-    # Standard gravity, m/s² (ISO 80000-3).
+    # Standard gravity, m/s² (ISO 80000-3); 0 (free-fall and momentum studies) to
+    # MAX_GRAVITY_M_S2: no rotor here lifts its airframe at twice g0.
     gravity_m_s2: float = 9.81
 
     def initial_arm_pose(self) -> list[float]:
@@ -877,8 +1009,22 @@ class Scenario:
         if self.arm_swing.enabled and self.coupling != "none":
             fail(f"{at}arm_swing.enabled",
                  f"the swing drives the joint hold (coupling none), got coupling {self.coupling!r}")
-        check_positive(f"{at}gravity_m_s2", self.gravity_m_s2, allow_zero=True)
+        check_at_most(f"{at}gravity_m_s2", self.gravity_m_s2, MAX_GRAVITY_M_S2, allow_zero=True,
+                      why="m/s^2; the rotors' stall-limited thrust is 1.4 (main_tail) to 1.6 (flettner) times the "
+                          "take-off weight at g0: at 2 g0 none hovers")
+        limit = self.speed_limit_m_s()
+        why = f"m/s; the hover models' airspeed, advance ratio {MAX_ADVANCE_RATIO:g} of this rotor's tip speed"
+        wind = self.turbulence.mean_wind_W_m_s
+        check_at_most(f"{at}turbulence.mean_wind_W_m_s", math.hypot(wind[0], wind[1]), limit, why=f"|V| in {why}")
+        check_at_most(f"{at}helicopter_control.integral_speed_limit_m_s",
+                      self.helicopter_control.integral_speed_limit_m_s, limit, why=why)
         return self
+
+    def speed_limit_m_s(self) -> float:
+        """The fastest flight (or wind) relative to the air the rotor models hold for:
+        MAX_ADVANCE_RATIO of the rotor's tip speed Ω R, m/s."""
+        blades = self.rotor.blades(self.airframe.name)
+        return MAX_ADVANCE_RATIO * blades.speed_rad_s * blades.radius_m
 
 
 def coupled(scenario: Scenario) -> Scenario:

@@ -7,10 +7,16 @@ schema=MissionScenario)``).
 
 from dataclasses import dataclass, field
 
-from ..config import ControllerRates, Scenario, check_finite_vector, check_positive, fail
+from ..config import (LWR_MAX_TCP_SPEED_M_S, LWR_REACH_M, ControllerRates, Scenario, check_at_most,
+                      check_finite_vector, check_positive, fail)
 from ..faults import FaultConfig, validate_faults
+from ..safety import Envelope
 from ..sensors.estimation import NavigationFilterConfig, TargetTrackerConfig
 from ..sensors.realistic import SensorsConfig
+
+# The farthest a waypoint or climb may take the helicopter, m: half the safe envelope's
+# distance from the origin (safety.Envelope), which stops a run beyond it as diverged.
+MAX_EXCURSION_M = Envelope().max_distance_m / 2
 
 # The supervisor's phases, in the order of a successful mission, then the abort.
 PHASES = ("navigate", "tracking_on", "approach", "hover_close", "grasp", "pull", "retreat", "done", "abort")
@@ -20,15 +26,19 @@ PHASES = ("navigate", "tracking_on", "approach", "hover_close", "grasp", "pull",
 class MissionConfig:
     """Waypoints, speeds, guards and timeouts of the mission supervisor."""
 
-    # Start of the flight relative to the grasp hover point, m (W).
+    # Start of the flight relative to the grasp hover point, m (W); each component within
+    # ±MAX_EXCURSION_M (as retreat_height_m and abort_climb_m): inside the safe envelope.
     start_offset_m: list[float] = field(default_factory=lambda: [-8.0, 0.0, 3.0])
     # GPS waypoint of the target area relative to the grasp hover point, m (W).
     area_offset_m: list[float] = field(default_factory=lambda: [-2.0, 0.0, 1.0])
     # The helicopter hovers this far above the point where the arm's ready pose would
-    # put the tcp on the grasp point, m (so the arm reaches down a little).
+    # put the tcp on the grasp point, m (so the arm reaches down a little); at most the
+    # arm's reach (LWR_REACH_M), as pull_height_m.
     standoff_m: float = 0.10
-    # Speeds of the moving targets: cruise and approach of the helicopter, m/s; the
-    # end-effector reaching the grasp point and pulling, m/s.
+    # Speeds of the moving targets: cruise and approach of the helicopter, m/s, at most
+    # the airframe's speed limit (Scenario.speed_limit_m_s: the hover models' airspeed);
+    # the end-effector reaching the grasp point and pulling, m/s, at most the LWR's tcp
+    # speed (LWR_MAX_TCP_SPEED_M_S).
     cruise_speed_m_s: float = 1.5
     approach_speed_m_s: float = 0.4
     reach_speed_m_s: float = 0.10
@@ -37,8 +47,10 @@ class MissionConfig:
     pull_height_m: float = 0.45
     # Retreat: climb this far, m.
     retreat_height_m: float = 2.0
-    # Guards: position tolerance, m, and speed, m/s, for "arrived"; tcp-to-grasp-point
-    # distance to close the gripper, m; hover settling time, s.
+    # Guards: position tolerance, m, and speed, m/s (at most the airframe's speed limit),
+    # for "arrived"; tcp-to-grasp-point distance to close the gripper, m; hover settling
+    # time, s (this, gripper_close_s and release_time_s at most phase_timeout_s: a longer
+    # one would time its phase out first).
     arrive_tolerance_m: float = 0.15
     arrive_speed_m_s: float = 0.15
     grasp_tolerance_m: float = 0.02
@@ -48,7 +60,8 @@ class MissionConfig:
     # Extraction, from measurements: the tcp has risen by the pole's insertion depth plus
     # this margin since the gripper closed, m, and the interaction force has stayed below
     # release_force_N for release_time_s. 20 N lies between the pole's weight (1.06 kg:
-    # 10.4 N) and what the fixing holds it with while it slides (15 N friction + weight).
+    # 10.4 N) and what the fixing holds it with while it slides (15 N friction + weight);
+    # below max_interaction_force_N (a release force above the abort force aborts first).
     extraction_margin_m: float = 0.03
     release_force_N: float = 20.0
     release_time_s: float = 0.2
@@ -61,7 +74,8 @@ class MissionConfig:
     wall_clearance_m: float = 0.05
     # Abort when the F/T force exceeds this, N (LWR payload class).
     max_interaction_force_N: float = 250.0
-    # Timeout of every phase, s.
+    # Timeout of every phase, s; no upper bound: a timeout only ends a phase early, and
+    # duration_s ends the run.
     phase_timeout_s: float = 40.0
     # Supervisor period, s.
     period_s: float = 0.02
@@ -81,7 +95,8 @@ class MissionConfig:
 
     def validate(self, path: str = "mission") -> None:
         for name in ("start_offset_m", "area_offset_m"):
-            check_finite_vector(f"{path}.{name}", getattr(self, name), 3)
+            check_finite_vector(f"{path}.{name}", getattr(self, name), 3, bound=MAX_EXCURSION_M,
+                                why="m; half the safe envelope's distance (safety.Envelope)")
         for name in ("standoff_m", "wall_clearance_m"):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
         for name in ("cruise_speed_m_s", "approach_speed_m_s", "reach_speed_m_s", "pull_speed_m_s",
@@ -92,6 +107,21 @@ class MissionConfig:
         for name in ("fault_hold_s", "safe_distance_m"):
             check_positive(f"{path}.{name}", getattr(self, name))
         check_positive(f"{path}.abort_climb_m", self.abort_climb_m, allow_zero=True)
+        for name in ("retreat_height_m", "abort_climb_m"):
+            check_at_most(f"{path}.{name}", getattr(self, name), MAX_EXCURSION_M, allow_zero=True,
+                          why="m; half the safe envelope's distance (safety.Envelope)")
+        for name in ("standoff_m", "pull_height_m"):
+            check_at_most(f"{path}.{name}", getattr(self, name), LWR_REACH_M, allow_zero=True,
+                          why="m; the LWR's reach from shoulder to tcp")
+        for name in ("reach_speed_m_s", "pull_speed_m_s"):
+            check_at_most(f"{path}.{name}", getattr(self, name), LWR_MAX_TCP_SPEED_M_S,
+                          why="m/s; the tcp speed of the LWR's slowest joint at full reach")
+        for name in ("settle_time_s", "gripper_close_s", "release_time_s"):
+            check_at_most(f"{path}.{name}", getattr(self, name), self.phase_timeout_s,
+                          why="s; phase_timeout_s: its phase would time out first")
+        if self.release_force_N >= self.max_interaction_force_N:
+            fail(f"{path}.release_force_N", f"must be below max_interaction_force_N ({self.max_interaction_force_N:g} "
+                 f"N: the abort force), got {self.release_force_N!r}")
         if isinstance(self.stuck_periods, bool) or not isinstance(self.stuck_periods, int) or self.stuck_periods < 0:
             fail(f"{path}.stuck_periods", f"must be an integer >= 0, got {self.stuck_periods!r}")
 
@@ -129,7 +159,12 @@ class MissionScenario:
                  "(vision): it must be \"base\"")
         self.sensors.validate("sensors")
         self.mission.validate("mission")
+        limit = self.scenario.speed_limit_m_s()
+        for name in ("cruise_speed_m_s", "approach_speed_m_s", "arrive_speed_m_s"):
+            check_at_most(f"mission.{name}", getattr(self.mission, name), limit,
+                          why="m/s; the airframe's speed limit, the hover models' airspeed (Scenario.speed_limit_m_s)")
         self._validate_rates()
+        self._validate_gains_against_rates()
         self.estimator.validate("estimator")
         self.tracker.validate("tracker")
         check_positive("duration_s", self.duration_s)
@@ -153,6 +188,26 @@ class MissionScenario:
             rate = getattr(self.sensors, name).rate_hz
             if rate > max_hz * (1 + 1e-9):
                 fail(f"sensors.{name}.rate_hz", f"{rate:g} Hz is faster than the simulation step ({max_hz:g} Hz)")
+
+    # The helicopter's gains by the loop that runs them (closed_loop.add_helicopter): the
+    # lift and attitude target at position_hz, the hub torques at attitude_hz, the yaw
+    # torque at yaw_hz; (field, order): a gain of order n (1/s^n) enters as k^(1/n).
+    _GAINS_BY_RATE = {"position_hz": (("k_p_1_s2", 2), ("k_v_1_s", 1)),
+                      "attitude_hz": (("k_q_1_s", 1), ("k_u_1_s", 1)),
+                      "yaw_hz": (("k_yaw_1_s", 1), ("k_yaw_rate_1_s", 1))}
+
+    def _validate_gains_against_rates(self) -> None:
+        # A loop sampled every T with gain k has the discrete pole 1 − kT: at kT >= 1 it
+        # alternates in sign, at 2 it is unstable, before any lag of the rotor.
+        control = self.scenario.helicopter_control
+        for rate_name, gains in self._GAINS_BY_RATE.items():
+            period = 1.0 / getattr(self.controller_rates, rate_name)
+            for name, order in gains:
+                gain = getattr(control, name)
+                if gain ** (1.0 / order) * period >= 1.0:
+                    limit, unit = period ** -order, "1/s" if order == 1 else f"1/s^{order}"
+                    fail(f"scenario.helicopter_control.{name}", f"must be below {limit:g} {unit}: the loop "
+                         f"sampled at controller_rates.{rate_name} = {1.0 / period:g} Hz needs k·T < 1, got {gain!r}")
 
     def _validate_time_step(self) -> None:
         step = self.plant_time_step_s

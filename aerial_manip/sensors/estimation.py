@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ..config import check_positive, fail
+from ..config import check_positive, check_sensor_limits, fail
 from ..frames import (FUSELAGE_STATE_SIZE, euler_rate_matrix, rotation_WH, rpy_from_rotation, skew, so3_exp,
                       so3_log)
 from .realistic import GpsConfig, ImuConfig, VisionConfig, split_latency
@@ -75,6 +75,7 @@ class NavigationFilterConfig:
         if isinstance(self.gps_rejections_to_flag, bool) or not isinstance(self.gps_rejections_to_flag, int) \
                 or self.gps_rejections_to_flag < 1:
             fail(f"{path}.gps_rejections_to_flag", f"must be an integer >= 1, got {self.gps_rejections_to_flag!r}")
+        check_sensor_limits(path, self, "estimator")
 
 
 class NavigationFilter(LeafSystem):
@@ -397,6 +398,7 @@ class TargetTrackerConfig:
                      "initial_std_m"):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
         check_positive(f"{path}.max_age_s", self.max_age_s)
+        check_sensor_limits(path, self, "tracker")
 
 
 # The tracker's points: (camera-frame input, its tracking flag, outputs p, v, valid).

@@ -50,7 +50,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from ..config import check_finite_vector, check_positive, fail
+from ..config import check_finite_vector, check_positive, check_sensor_limits, fail
 from ..faults import FaultWindow
 from ..frames import ARM_STATE_SIZE, FUSELAGE_STATE_SIZE, NUM_ARM_JOINTS, body_rates, rotation_WH, rpy_from_rotation
 
@@ -113,6 +113,7 @@ class ImuConfig:
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
         check_finite_vector(f"{path}.gyro_bias_rad_s", self.gyro_bias_rad_s, 3)
         check_finite_vector(f"{path}.accel_bias_m_s2", self.accel_bias_m_s2, 3)
+        check_sensor_limits(path, self, "imu")
 
 
 @dataclass
@@ -137,6 +138,7 @@ class GpsConfig:
         _check_rate_and_latency(path, self.rate_hz, self.latency_s)
         for name in ("position_noise_std_m", "velocity_noise_std_m_s"):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
+        check_sensor_limits(path, self, "gps")
 
 
 @dataclass
@@ -170,6 +172,7 @@ class FtSensorConfig:
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
         check_finite_vector(f"{path}.force_bias_N", self.force_bias_N, 3)
         check_finite_vector(f"{path}.torque_bias_N_m", self.torque_bias_N_m, 3)
+        check_sensor_limits(path, self, "ft")
         check_positive(f"{path}.cutoff_hz", self.cutoff_hz)
         if math.isfinite(self.rate_hz) and self.cutoff_hz >= self.rate_hz / 2:
             fail(f"{path}.cutoff_hz", f"must be below the Nyquist frequency rate_hz / 2 = "
@@ -199,6 +202,7 @@ class JointSensorConfig:
         _check_rate_and_latency(path, self.rate_hz, self.latency_s)
         for name in ("position_noise_std_rad", "velocity_noise_std_rad_s", "torque_noise_std_N_m"):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
+        check_sensor_limits(path, self, "joints")
 
 
 @dataclass
@@ -224,6 +228,7 @@ class VisionConfig:
         _check_rate_and_latency(path, self.rate_hz, self.latency_s)
         for name in ("position_noise_std_m", "orientation_noise_std_rad"):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
+        check_sensor_limits(path, self, "vision")
         if not (math.isfinite(self.fov_half_angle_deg) and 0.0 < self.fov_half_angle_deg <= 90.0):
             fail(f"{path}.fov_half_angle_deg", f"must be in (0, 90], got {self.fov_half_angle_deg}")
         check_positive(f"{path}.max_range_m", self.max_range_m)

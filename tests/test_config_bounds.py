@@ -1,0 +1,96 @@
+"""Physically absurd values are refused with one line naming the field (exit 2): the
+values a generated fuzz of the mission file found accepted (issue 20), and the bounds'
+edges."""
+
+import pytest
+import yaml
+
+from config_walk import set_leaf
+from test_cli_errors import _run
+
+from aerial_manip.config import (MAX_GRAVITY_M_S2, ConfigError, Scenario, load_scenario)
+from aerial_manip.mission import MissionScenario
+
+FOUND_ACCEPTED = [
+    ("scenario.helicopter_control.k_p_1_s2", 1e12),
+    ("mission.cruise_speed_m_s", 1e12),
+    ("mission.pull_speed_m_s", 1e12),
+    ("mission.retreat_height_m", 1e12),
+    ("mission.gripper_close_s", 1e12),
+    ("sensors.imu.angle_noise_std_rad", 1e12),
+    ("sensors.ft.force_bias_N", [-1e12, -1e12, -1e12]),
+    ("scenario.disturbance.target_amplitude_m", 1e12),
+    ("scenario.turbulence.wind_speed_at_20ft_m_s", 1e12),
+    ("scenario.turbulence.main_tail.fuselage_centre_of_pressure_H_m", [-1e12] * 9),
+    ("scenario.impedance.joint_limit_margin_rad", 1e12),
+    ("scenario.helicopter_control.integral_speed_limit_m_s", 1e12),
+    ("scenario.arm.q0_rad", []),
+    ("scenario.gravity_m_s2", 1e12),
+    ("scenario.helicopter_control.k_yaw_1_s", 1e12),
+    # Below the 1 kHz bound but not below the mission's 300 Hz yaw loop.
+    ("scenario.helicopter_control.k_yaw_rate_1_s", 400.0),
+    ("estimator.initial_velocity_std_m_s", 1e12),
+    ("tracker.initial_std_m", -1.0),
+]
+
+
+@pytest.mark.parametrize("field, value", FOUND_ACCEPTED, ids=[f for f, _ in FOUND_ACCEPTED])
+def test_a_value_the_fuzz_found_accepted_is_one_line_naming_it(field, value, tmp_path, capsys):
+    config = tmp_path / "mission.yaml"
+    config.write_text(yaml.safe_dump(set_leaf({}, tuple(field.split(".")), value)))
+    code, err = _run(["mission", "--config", str(config), "--duration", "0.01", "--no-replay",
+                      "--out", str(tmp_path / "out")], capsys)
+    assert code == 2, err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert f": {field}" in err, err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("text, match", [
+    ("gravity_m_s2: 0.0", None),
+    (f"gravity_m_s2: {MAX_GRAVITY_M_S2}", None),
+    (f"gravity_m_s2: {MAX_GRAVITY_M_S2 * 1.001}", r"gravity_m_s2: must be at most 19\.6133"),
+    ("turbulence: {wind_speed_at_20ft_m_s: 23.0}", None),
+    ("turbulence: {wind_speed_at_20ft_m_s: 23.5}", r"wind_speed_at_20ft_m_s: must be at most 23\.15"),
+    # The main-tail's speed limit: 0.1 of its 104.7 rad/s × 1.6 m tip speed.
+    ("turbulence: {mean_wind_W_m_s: [-16.7, 0, 0]}", None),
+    ("turbulence: {mean_wind_W_m_s: [-16.8, 0, 0]}", r"turbulence\.mean_wind_W_m_s: must be at most 16\.75"),
+    ("helicopter_control: {k_u_1_s: 1000.0}", None),
+    ("helicopter_control: {k_u_1_s: 1001.0}", r"k_u_1_s: must be at most 1000 \(1/s"),
+    ("turbulence: {main_tail: {fuselage_centre_of_pressure_H_m: [2, 0, 0, 0, 0, 0, 0, 0, 0]}}", None),
+    ("turbulence: {main_tail: {fuselage_centre_of_pressure_H_m: [0, 0, 0]}}",
+     r"fuselage_centre_of_pressure_H_m: expected 9 values, got 3"),
+    ("arm: {q0_rad: null}", None),
+    ("arm: {q0_rad: [0, 0, 0, 4, 0, 0, 0]}", r"arm\.q0_rad: each value must be within ±3\.14159"),
+])
+def test_scenario_bounds_at_their_edges(text, match):
+    if match is None:
+        assert isinstance(load_scenario(data=text), Scenario)
+    else:
+        with pytest.raises(ConfigError, match=match):
+            load_scenario(data=text)
+
+
+@pytest.mark.parametrize("text, match", [
+    ("mission: {cruise_speed_m_s: 16.7}", None),
+    ("mission: {cruise_speed_m_s: 16.8}", r"mission\.cruise_speed_m_s: must be at most 16\.75"),
+    # The Flettner's rotor is smaller: 0.1 × 104.7 rad/s × 1.45 m.
+    ("scenario: {airframe: {name: flettner}}\nmission: {cruise_speed_m_s: 15.5}",
+     r"mission\.cruise_speed_m_s: must be at most 15\.18"),
+    ("mission: {release_force_N: 300}", r"mission\.release_force_N: must be below max_interaction_force_N"),
+    ("mission: {pull_height_m: 1.0}", None),
+    ("mission: {pull_height_m: 1.1}", r"mission\.pull_height_m: must be at most 1 "),
+    ("controller_rates: {position_hz: 50}\nscenario: {helicopter_control: {k_v_1_s: 49.0}}", None),
+    ("scenario: {helicopter_control: {k_v_1_s: 50.0}}", r"k_v_1_s: must be below 50 1/s: the loop sampled at "
+                                                         r"controller_rates\.position_hz = 50 Hz"),
+    ("scenario: {helicopter_control: {k_p_1_s2: 2500.0}}", r"k_p_1_s2: must be below 2500 1/s\^2"),
+    ("sensors: {gps: {position_noise_std_m: 10.0}}", None),
+    ("sensors: {gps: {position_noise_std_m: 11.0}}", r"sensors\.gps\.position_noise_std_m: must be at most 10 "
+                                                      r"\(the gps sensor class's limit"),
+])
+def test_mission_bounds_at_their_edges(text, match):
+    if match is None:
+        assert isinstance(load_scenario(data=text, schema=MissionScenario), MissionScenario)
+    else:
+        with pytest.raises(ConfigError, match=match):
+            load_scenario(data=text, schema=MissionScenario)
