@@ -147,6 +147,12 @@ def check_sensor_limits(path: str, config, sensor_class: str) -> None:
             check_at_most(f"{path}.{name}", value, limit, allow_zero=True, why=why)
 
 
+# Fuselage damping the 1 ms discrete plant integrates without overshoot (c Δt / I < 1):
+# the main-tail's smallest principal inertia, 12.15 kg m² (models/README.md §5), and the
+# 120 kg take-off mass, over FASTEST_CONTROL_PERIOD_S.
+MAX_ROTATIONAL_DAMPING_N_M_S = 12.15 / FASTEST_CONTROL_PERIOD_S
+MAX_TRANSLATIONAL_DAMPING_N_S_M = 120.0 / FASTEST_CONTROL_PERIOD_S
+
 # ISO 80000-3 standard gravity, m/s²; a scenario's gravity is at most twice it (Scenario).
 STANDARD_GRAVITY_M_S2 = 9.80665
 MAX_GRAVITY_M_S2 = 2.0 * STANDARD_GRAVITY_M_S2
@@ -451,9 +457,11 @@ class RotorConfig:
     figure_of_merit: float = 0.65
     # Air density (ISA sea level), kg/m³.
     air_density_kg_m3: float = 1.225
-    # Linear aerodynamic damping of fuselage rotation, N m s/rad (0: off).
+    # Linear aerodynamic damping of fuselage rotation, N m s/rad (0: off), and of its
+    # translation, N s/m (0: off): at most MAX_ROTATIONAL_DAMPING_N_M_S and
+    # MAX_TRANSLATIONAL_DAMPING_N_S_M, the fuselage's inertia over the 1 ms plant step
+    # (c Δt / I < 1: beyond it the discrete plant's damping overshoots and diverges).
     rotational_damping_N_m_s: float = 0.0
-    # Linear aerodynamic damping of fuselage translation, N s/m (0: off).
     translational_damping_N_s_m: float = 0.0
     # Physical limits (models/README.md §7.5), applied to the commands in every diagram:
     # the blade loading C_T/σ at which the blades stall in hover, 1 (0.12–0.14 [JOH]),
@@ -499,8 +507,12 @@ class RotorConfig:
             fail(f"{path}.spin_direction", f"must be 1 or -1, got {self.spin_direction}")
         if not 0.0 < self.figure_of_merit <= 1.0:
             fail(f"{path}.figure_of_merit", f"must be in (0, 1], got {self.figure_of_merit}")
-        for name in ("rotational_damping_N_m_s", "translational_damping_N_s_m"):
-            check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
+        check_at_most(f"{path}.rotational_damping_N_m_s", self.rotational_damping_N_m_s,
+                      MAX_ROTATIONAL_DAMPING_N_M_S, allow_zero=True,
+                      why="N m s/rad; the fuselage's smallest principal inertia over the 1 ms plant step")
+        check_at_most(f"{path}.translational_damping_N_s_m", self.translational_damping_N_s_m,
+                      MAX_TRANSLATIONAL_DAMPING_N_S_M, allow_zero=True,
+                      why="N s/m; the 120 kg take-off mass over the 1 ms plant step")
         if not 0.0 < self.max_blade_loading <= 0.2:
             fail(f"{path}.max_blade_loading", f"must be a blade loading C_T/sigma in (0, 0.2], got "
                  f"{self.max_blade_loading}")

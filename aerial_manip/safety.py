@@ -50,3 +50,16 @@ def envelope_violation(fuselage_state, envelope: Envelope) -> str | None:
     if distance > envelope.max_distance_m:
         return f"fuselage {distance:.1f} m from the origin (limit {envelope.max_distance_m:g} m)"
     return None
+
+
+# Drake's own errors when a state or an applied force has become non-finite within a step
+# (MultibodyPlant's checks of its force inputs and of the states set into it): a run that
+# diverged between two checks of its monitor. Matched by message, not by type: any other
+# RuntimeError is a modelling error and propagates.
+DRAKE_NON_FINITE_ERRORS = ("Detected NaN in applied generalized force input port", "condition 'AllFinite(")
+
+
+def non_finite_error(error: RuntimeError) -> str | None:
+    """Which of DRAKE_NON_FINITE_ERRORS ``error`` is (its text), or None."""
+    text = str(error)
+    return next((marker for marker in DRAKE_NON_FINITE_ERRORS if marker in text), None)

@@ -9,6 +9,8 @@ from pydrake.systems.framework import InputPortIndex
 from aerial_manip.cli import main
 from aerial_manip.config import ConfigError, load_scenario
 from aerial_manip.mission import MissionScenario, make_mission_diagram, run_mission, simulate_mission
+from aerial_manip.mission.run import mission_summary
+from aerial_manip.safety import non_finite_error
 
 ORDER = ["navigate", "tracking_on", "approach", "hover_close", "grasp", "pull", "retreat", "done"]
 
@@ -186,3 +188,30 @@ def test_a_short_mission_writes_its_summary_and_files(duration, tmp_path, capsys
     assert "no sample after 0.5 s" in summary["estimator"]["null_reason"]
     for name in ("log.npz", "fig6_end_effector.png", "fig8_joint_torques.png"):
         assert (out / name).is_file()
+
+
+def test_a_state_gone_non_finite_within_a_step_is_a_divergence_that_keeps_its_logs():
+    """Drake's NaN checks inside a step become the divergence message (when, what), and the
+    logs stop before the first non-finite sample, so the summary can be written."""
+    mission = MissionScenario(duration_s=0.1).validate()
+    md = make_mission_diagram(mission)
+
+    def blow_up(md, context):
+        # Stands for any accepted value whose dynamics explode within one monitor period.
+        plant_context = md.am.plant.GetMyContextFromRoot(context)
+        md.am.plant.SetVelocities(plant_context, md.am.arm, np.full(7, 1e300))
+
+    run = simulate_mission(md, prepare=blow_up)
+    assert run.divergence is not None and "became non-finite" in run.divergence
+    assert run.divergence.startswith("t = 0.00 s, phase navigate")
+    assert all(np.all(np.isfinite(log)) for log in run.logs.values())
+    summary = mission_summary(md, run)
+    assert summary["divergence"] == run.divergence and summary["safe"] is False
+
+
+def test_only_drakes_non_finite_errors_count_as_a_divergence():
+    assert non_finite_error(RuntimeError("Detected NaN in applied generalized force input port.")) is not None
+    assert non_finite_error(RuntimeError("Failure at multibody_plant.h:1 in SetPositionsAndVelocities(): "
+                                         "condition 'AllFinite(q_v)' failed.")) == "condition 'AllFinite("
+    # Anything else is a modelling error and propagates from simulate_mission.
+    assert non_finite_error(RuntimeError("Input port 'thrust' is not connected")) is None

@@ -13,7 +13,7 @@ from pydrake.systems.framework import EventStatus
 
 from ..plotting import plot_mission
 from ..results import atomic_path, write_json_atomic, write_text_atomic
-from ..safety import Envelope, envelope_violation
+from ..safety import Envelope, envelope_violation, non_finite_error
 from .checks import (TrueKinematics, estimator_metrics, paper_checks, phase_mask, rms, safety, tracking_metrics,
                      wall_metrics)
 from .diagram import LOG_PERIOD_S, MissionDiagram, make_mission_diagram
@@ -50,7 +50,9 @@ def simulate_mission(md: MissionDiagram, *, progress=None, meshcat=None,
     """Runs the mission from the start waypoint until done/abort (+2 s) or ``duration_s``.
 
     A run that leaves ``envelope`` stops with a message saying when, in which phase and
-    what, and keeps its logs. ``progress(t, duration, phase)`` is called after every
+    what, and keeps its logs; so does a run whose state or forces become non-finite within
+    a step (Drake's check fails: the time and phase are those of the last good check), its
+    logs cut before the first non-finite sample. ``progress(t, duration, phase)`` is called after every
     chunk of simulated time and once at the end. ``prepare(md, context)``, if given, may
     change the initial context (a campaign's model error) before the simulation starts.
     ``stop()``, if given, is asked every MONITOR_PERIOD_S of simulated time; a reason it
@@ -75,6 +77,7 @@ def simulate_mission(md: MissionDiagram, *, progress=None, meshcat=None,
     duration = md.mission.duration_s
 
     next_check = [0.0]
+    last_good = [0.0, md.supervisor.state(supervisor_context).phase]
 
     def monitor(root_context):
         # Checked every MONITOR_PERIOD_S, not at every one of the ~1,200 steps a second.
@@ -88,9 +91,12 @@ def simulate_mission(md: MissionDiagram, *, progress=None, meshcat=None,
             report["interruption"] = f"{reason} at t = {t:.2f} s, phase {state.phase}"
             return EventStatus.ReachedTermination(None, report["interruption"])
         what = envelope_violation(plant.GetPositionsAndVelocities(plant_context, am.airframe), envelope)
+        if what is None and not np.all(np.isfinite(plant.GetPositionsAndVelocities(plant_context))):
+            what = "arm or pole state is not finite"
         if what is not None:
             report["divergence"] = f"t = {t:.2f} s, phase {state.phase}: {what}"
             return EventStatus.ReachedTermination(None, report["divergence"])
+        last_good[:] = [t, state.phase]
         if _ended(state, t):
             return EventStatus.ReachedTermination(None, state.phase)
         return EventStatus.DidNothing()
@@ -102,7 +108,15 @@ def simulate_mission(md: MissionDiagram, *, progress=None, meshcat=None,
     start = time.perf_counter()
     chunk = max(1.0, duration / 50)
     while context.get_time() < duration - 1e-9:
-        simulator.AdvanceTo(min(duration, context.get_time() + chunk))
+        try:
+            simulator.AdvanceTo(min(duration, context.get_time() + chunk))
+        except RuntimeError as error:
+            marker = non_finite_error(error)
+            if marker is None:
+                raise
+            report["divergence"] = (f"t = {last_good[0]:.2f} s, phase {last_good[1]}: a state or force became "
+                                    f"non-finite within {MONITOR_PERIOD_S:g} s of this check (Drake: {marker})")
+            break
         state = md.supervisor.state(supervisor_context)
         if progress is not None:
             progress(context.get_time(), duration, state.phase)
@@ -112,18 +126,36 @@ def simulate_mission(md: MissionDiagram, *, progress=None, meshcat=None,
     if meshcat is not None:
         meshcat.StopRecording()
         meshcat.PublishRecording()
-    logs = {}
+    logs, time_keys = {}, {}
     for name, logger in md.loggers.items():
         log = logger.FindLog(context)
         logs[name] = log.data().T.copy()
-        key = "time" if md.log_periods[name] == LOG_PERIOD_S else f"{name}_time"
-        logs.setdefault(key, log.sample_times().copy())
+        time_keys[name] = "time" if md.log_periods[name] == LOG_PERIOD_S else f"{name}_time"
+        logs.setdefault(time_keys[name], log.sample_times().copy())
+    if "divergence" in report:
+        _cut_before_non_finite(logs, time_keys)
     state = copy.deepcopy(md.supervisor.state(supervisor_context))
     if state.log[-1][2] is None:
         state.log[-1][2] = context.get_time()
     return MissionRun(logs=logs, supervisor_state=state, completed=state.phase == "done" and "divergence" not in report,
                       divergence=report.get("divergence"), wall_time_s=wall, sim_time_s=context.get_time(),
                       interruption=report.get("interruption"))
+
+
+def _cut_before_non_finite(logs: dict, time_keys: dict) -> None:
+    """Cuts every log (in place) before the first time at which any log holds a
+    non-finite sample: a diverged run keeps what it logged while it was still finite."""
+    first_bad = np.inf
+    for name, key in time_keys.items():
+        bad = ~np.all(np.isfinite(logs[name]), axis=1)
+        if bad.any():
+            first_bad = min(first_bad, float(logs[key][np.argmax(bad)]))
+    if np.isfinite(first_bad):
+        for name, key in time_keys.items():
+            keep = logs[key] < first_bad
+            logs[name] = logs[name][keep]
+        for key in set(time_keys.values()):
+            logs[key] = logs[key][logs[key] < first_bad]
 
 
 def mission_summary(md: MissionDiagram, run: MissionRun, kin: TrueKinematics | None = None) -> dict:
