@@ -153,7 +153,9 @@ def load_campaign(*, filename: str | Path | None = None, data: str | None = None
                                      defaults=UncertaintyConfig())
                        if raw.get("uncertainty") else UncertaintyConfig())
     except ConfigError as error:
-        raise ConfigError(f"{source}: uncertainty.{str(error).removeprefix('<data>: ')}") from None
+        # UncertaintyConfig.validate names its fields "uncertainty.…" already, the key check does not.
+        inner = str(error).removeprefix("<data>: ").removeprefix("uncertainty.")
+        raise ConfigError(f"{source}: uncertainty.{inner}") from None
     config = CampaignConfig(runs=raw.get("runs", 100), seed=raw.get("seed", 0), mission=mission,
                             variants=raw.get("variants") or {"default": {}}, uncertainty=uncertainty)
     try:
