@@ -166,6 +166,9 @@ MAX_GUST_FORCE_N = 1000.0
 # §5 lie within ±1 m of Ho).
 MAX_DRAG_AREA_M2 = 10.0
 MAX_CENTRE_OF_PRESSURE_M = 2.0
+# The slowest joint-torque loop an LWR model may have, s: 100 of its 1 ms cycles (the
+# LWR's own torque loop closes within about one).
+MAX_TORQUE_LAG_S = 100 * FASTEST_CONTROL_PERIOD_S
 # Half the narrowest LWR joint range (joints 2, 4, 6: ±120°, models/README.md §2.3), rad.
 LWR_NARROWEST_HALF_RANGE_RAD = math.radians(120.0)
 # The LWR's reach from the shoulder (joint 2) to the tcp: 0.40 + 0.39 m links, 0.078 m
@@ -728,7 +731,7 @@ class ImpedanceConfig:
     # that the commanded torque is clipped to, 1.
     torque_limit_fraction: float = 1.0
     # Time constant of the LWR's joint-torque loop (first order), s; 0: ideal (no
-    # JointTorqueLag is inserted).
+    # JointTorqueLag is inserted); at most MAX_TORQUE_LAG_S.
     torque_lag_s: float = 0.0
     # Mode "yaw_axis": admittance of the yaw joint. The controller integrates
     # ψ̇_d = τ_ψ / b_ψ (τ_ψ: the yaw-joint component of the 8-joint null-space torque of
@@ -771,6 +774,8 @@ class ImpedanceConfig:
         for name in ("cog_stiffness_N_m", "cog_damping_N_s_m", "null_space_damping_N_m_s_rad",
                      "pinv_damping", "torque_lag_s", "joint_limit_stiffness_N_m_rad"):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
+        check_at_most(f"{path}.torque_lag_s", self.torque_lag_s, MAX_TORQUE_LAG_S, allow_zero=True,
+                      why="s; a torque loop 100x slower than the LWR's 1 kHz cycle is no torque-controlled joint")
         check_at_most(f"{path}.joint_limit_margin_rad", self.joint_limit_margin_rad, LWR_NARROWEST_HALF_RANGE_RAD,
                       allow_zero=True, why="rad; half the narrowest joint range, ±120°: beyond it the spring acts "
                                            "on every pose")
@@ -800,7 +805,8 @@ class DisturbanceConfig:
     # Lateral gust on the fuselage: a (1 − cos) pulse of this peak force along W y, N;
     # |peak| <= MAX_GUST_FORCE_N.
     gust_peak_N: float = 80.0
-    # Gust start and duration, s.
+    # Gust start and duration, s; no upper bound: the force is bounded, and a longer
+    # gust is a steadier side force.
     gust_start_s: float = 1.0
     gust_duration_s: float = 2.0
     # Slow end-effector target motion along W y: amplitude (m; |A| <= LWR_REACH_M, the

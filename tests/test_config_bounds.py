@@ -29,6 +29,9 @@ FOUND_ACCEPTED = [
     ("scenario.helicopter_control.k_yaw_1_s", 1e12),
     # Below the 1 kHz bound but not below the mission's 300 Hz yaw loop.
     ("scenario.helicopter_control.k_yaw_rate_1_s", 400.0),
+    # Found accepted by the 200-case one-off fuzz of this fix.
+    ("mission.fault_hold_s", 1e12),
+    ("scenario.impedance.torque_lag_s", 1e12),
     ("estimator.initial_velocity_std_m_s", 1e12),
     ("tracker.initial_std_m", -1.0),
 ]

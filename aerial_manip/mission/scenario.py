@@ -83,7 +83,8 @@ class MissionConfig:
     # navigation filter's health, vision lost, a stuck F/T or tcp measurement) holds the
     # helicopter's and the arm's targets; cleared within fault_hold_s the phase is retried,
     # else the mission aborts (gripper opened, arm folded, climb of abort_climb_m). A
-    # navigation or F/T fault while the arm holds the pole aborts at once.
+    # navigation or F/T fault while the arm holds the pole aborts at once. fault_hold_s at
+    # most phase_timeout_s (a persisting fault must end in the abort, not in a timeout).
     fault_hold_s: float = 2.0
     abort_climb_m: float = 2.0
     # A measurement bit-identical over this many supervisor periods is stuck (a sensor
@@ -116,7 +117,7 @@ class MissionConfig:
         for name in ("reach_speed_m_s", "pull_speed_m_s"):
             check_at_most(f"{path}.{name}", getattr(self, name), LWR_MAX_TCP_SPEED_M_S,
                           why="m/s; the tcp speed of the LWR's slowest joint at full reach")
-        for name in ("settle_time_s", "gripper_close_s", "release_time_s"):
+        for name in ("settle_time_s", "gripper_close_s", "release_time_s", "fault_hold_s"):
             check_at_most(f"{path}.{name}", getattr(self, name), self.phase_timeout_s,
                           why="s; phase_timeout_s: its phase would time out first")
         if self.release_force_N >= self.max_interaction_force_N:
@@ -137,7 +138,8 @@ class MissionScenario:
     # The navigation filter (INS/GPS) and the target tracker (vision, relative).
     estimator: NavigationFilterConfig = field(default_factory=NavigationFilterConfig)
     tracker: TargetTrackerConfig = field(default_factory=TargetTrackerConfig)
-    # Simulated time limit of the whole mission, s.
+    # Simulated time limit of the whole mission, s; no upper bound: every phase ends
+    # within phase_timeout_s, and the run 2 s after done or abort.
     duration_s: float = 120.0
     # The plant's period, s: a discrete plant stepped with the LWR's 1 kHz joint loop (one
     # evaluation of every system per step, no integrator restarts at the sensor samples),
