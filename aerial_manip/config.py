@@ -22,6 +22,8 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
+from .safety import Envelope
+
 AIRFRAMES = ("main_tail", "flettner")
 DECOUPLINGS = ("none", "D", "D_tilde")
 # The rotor model that blocks D and D̃ invert: "same" as ``rotor.model`` (the designer
@@ -109,24 +111,28 @@ FASTEST_CONTROL_PERIOD_S = 0.001
 # μ = V/(ΩR) (turbulence.py): flight speeds and winds relative to the air are bounded by
 # μ <= 0.1 (16.7 m/s on the main-tail's 1.6 m, 104.7 rad/s rotor; 15.2 m/s on the Flettner's).
 MAX_ADVANCE_RATIO = 0.1
-# Sensor-class limits: the largest noise (1σ) or bias of any sensor of each class, field
-# by field (the worst parts of the class, 10-50x the defaults' datasheet values); a larger
-# value describes no such sensor. Used by the sensors' and estimators' validate().
+# Sensor-class limits: the largest noise (1σ), bias or latency of any sensor of each
+# class, field by field (the worst parts of the class, 10-50x the defaults' datasheet
+# values); a larger value describes no such sensor. A latency of a second is no feedback
+# for loops of 1-300 Hz. Used by the sensors' and estimators' validate(). Fields without a
+# limit and why: vision.max_range_m (a longer range only locks earlier); the estimator's
+# stale_periods, gps_gate_chi2 and gps_rejections_to_flag and the tracker's max_age_s
+# (a larger value only flags a fault later; the phase timeouts still end the mission).
 SENSOR_CLASS_LIMITS = {
     # IMU, MEMS AHRS class (defaults: Xsens MTi): consumer AHRS hold 1-2° attitude, their
     # gyros drift up to ±5 °/s at turn-on and their accelerometers ±80 mg.
-    "imu": dict(angle_noise_std_rad=0.1, gyro_noise_std_rad_s=0.1, gyro_bias_rad_s=0.1,
+    "imu": dict(latency_s=1.0, angle_noise_std_rad=0.1, gyro_noise_std_rad_s=0.1, gyro_bias_rad_s=0.1,
                 gyro_bias_std_rad_s=0.1, accel_noise_std_m_s2=1.0, accel_bias_m_s2=1.0,
                 accel_bias_std_m_s2=1.0),
     # GPS: a standalone (non-RTK) receiver, 2-5 m and 0.1-0.2 m/s (1σ).
-    "gps": dict(position_noise_std_m=10.0, velocity_noise_std_m_s=1.0),
+    "gps": dict(latency_s=1.0, position_noise_std_m=10.0, velocity_noise_std_m_s=1.0),
     # F/T (ATI Delta class): noise and bias within the 330 N / 30 N m sensing range.
-    "ft": dict(force_noise_std_N=330.0, torque_noise_std_N_m=30.0, force_bias_N=330.0, torque_bias_N_m=30.0),
+    "ft": dict(latency_s=1.0, force_noise_std_N=330.0, torque_noise_std_N_m=30.0, force_bias_N=330.0, torque_bias_N_m=30.0),
     # LWR joint sensors: 0.01 rad is 1 cm at 1 m reach, 200x the arm's repeatability; the
     # torque noise at most the wrist joints' 38 N m rating.
-    "joints": dict(position_noise_std_rad=0.01, velocity_noise_std_rad_s=0.5, torque_noise_std_N_m=38.0),
+    "joints": dict(latency_s=1.0, position_noise_std_rad=0.01, velocity_noise_std_rad_s=0.5, torque_noise_std_N_m=38.0),
     # Camera tracker at a few metres: a 1 m or 0.1 rad (6°) error tracks nothing.
-    "vision": dict(position_noise_std_m=1.0, orientation_noise_std_rad=0.1),
+    "vision": dict(latency_s=1.0, position_noise_std_m=1.0, orientation_noise_std_rad=0.1),
     # The estimators' initial uncertainties and random walks: the GPS class's 10 m, 10 m/s,
     # any attitude (π rad); walks of 1 unit/√s are 100x the sensors' own.
     "estimator": dict(initial_position_std_m=10.0, initial_velocity_std_m_s=10.0, initial_attitude_std_rad=math.pi,
@@ -153,6 +159,24 @@ def check_sensor_limits(path: str, config, sensor_class: str) -> None:
 MAX_ROTATIONAL_DAMPING_N_M_S = 12.15 / FASTEST_CONTROL_PERIOD_S
 MAX_TRANSLATIONAL_DAMPING_N_S_M = 120.0 / FASTEST_CONTROL_PERIOD_S
 
+# The rotor's spare lift on the main-tail at its stall-limited thrust (models/README.md
+# §7.5: 1859 N against the 120 kg take-off weight's 1177 N): 69 kg more cannot hover, kg.
+MAX_FUSELAGE_PAYLOAD_KG = 69.0
+# Offsets of a payload's centre of mass from its carrying frame, m: on the airframe (its
+# bluff components lie within ±1 m of Ho, models/README.md §5) or in the gripper.
+MAX_BODY_OFFSET_M = 2.0
+# Rotors: a lag faster than the 1 ms step is not resolved, Hz; the rotor of a 120 kg
+# helicopter, m; tip speeds below 0.9 Mach (compressibility: real advancing tips stay
+# below it), with the ISA sea-level speed of sound, m/s; the densest air at sea level
+# (−50 °C, 1.58 kg/m³), kg/m³.
+MAX_ROTOR_BANDWIDTH_HZ = 1.0 / (2.0 * math.pi * FASTEST_CONTROL_PERIOD_S)
+# The fuselage body that carries the blades, rotor(s) included (models/README.md §3), kg.
+FUSELAGE_BODY_MASS_KG = 102.7
+MAX_ROTOR_RADIUS_M = 5.0
+MAX_TIP_MACH = 0.9
+SPEED_OF_SOUND_M_S = 340.3
+MAX_AIR_DENSITY_KG_M3 = 1.6
+
 # ISO 80000-3 standard gravity, m/s²; a scenario's gravity is at most twice it (Scenario).
 STANDARD_GRAVITY_M_S2 = 9.80665
 MAX_GRAVITY_M_S2 = 2.0 * STANDARD_GRAVITY_M_S2
@@ -162,8 +186,7 @@ KNOT_M_S = 0.514444
 # ½ ρ V² C_D A = 420 N).
 MAX_GUST_FORCE_N = 1000.0
 # Fuselage drag areas, m² (the 1.6 m main rotor's disc, 8 m², bounds what the airframe
-# presents), and centres of pressure, m from Ho (the bluff components of models/README.md
-# §5 lie within ±1 m of Ho).
+# presents), and centres of pressure, m from Ho: on the airframe (as MAX_BODY_OFFSET_M).
 MAX_DRAG_AREA_M2 = 10.0
 MAX_CENTRE_OF_PRESSURE_M = 2.0
 # The slowest joint-torque loop an LWR model may have, s: 100 of its 1 ms cycles (the
@@ -171,6 +194,9 @@ MAX_CENTRE_OF_PRESSURE_M = 2.0
 MAX_TORQUE_LAG_S = 100 * FASTEST_CONTROL_PERIOD_S
 # Half the narrowest LWR joint range (joints 2, 4, 6: ±120°, models/README.md §2.3), rad.
 LWR_NARROWEST_HALF_RANGE_RAD = math.radians(120.0)
+# Where the scene may stand, m: inside the safe envelope, where a mission can fly to it
+# (half safety.Envelope's distance from the origin).
+MAX_SCENE_DISTANCE_M = Envelope().max_distance_m / 2
 # The LWR's reach from the shoulder (joint 2) to the tcp: 0.40 + 0.39 m links, 0.078 m
 # flange, 0.135 m gripper (models/README.md §1), m; and the tcp speed the slowest joint
 # (110 °/s = 1.92 rad/s, joints 1-2) gives at that reach, m/s: no tcp target can be
@@ -204,17 +230,21 @@ class RigidPayload:
     A zero mass adds nothing to the plant.
     """
 
-    # Mass, kg.
+    # Mass, kg: on the fuselage at most MAX_FUSELAGE_PAYLOAD_KG (the rotor's spare lift),
+    # in the gripper the LWR's rated payload (ArmConfig).
     mass_kg: float = 0.0
-    # Centre of mass in the carrying frame (H for the fuselage, E for the gripper), m.
+    # Centre of mass in the carrying frame (H for the fuselage, E for the gripper), m;
+    # each component within ±MAX_BODY_OFFSET_M (on the airframe, or held by the gripper).
     p_com_m: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     # Inertia about the centre of mass, in the carrying frame's axes:
-    # [Ixx, Iyy, Izz, Ixy, Ixz, Iyz], kg m².
+    # [Ixx, Iyy, Izz, Ixy, Ixz, Iyz], kg m²; positive semi-definite and physical (the
+    # triangle inequality), no upper bound of its own.
     inertia_kg_m2: list[float] = field(default_factory=lambda: [0.0] * 6)
 
     def validate(self, path: str) -> None:
         check_positive(f"{path}.mass_kg", self.mass_kg, allow_zero=True)
-        check_finite_vector(f"{path}.p_com_m", self.p_com_m, 3)
+        check_finite_vector(f"{path}.p_com_m", self.p_com_m, 3, bound=MAX_BODY_OFFSET_M,
+                            why="m; on the airframe or in the gripper")
         check_rotational_inertia(f"{path}.inertia_kg_m2", self.inertia_kg_m2)
 
 
@@ -235,6 +265,8 @@ class AirframeConfig:
         if self.name not in AIRFRAMES:
             fail(f"{path}.name", f"unknown airframe {self.name!r}; allowed: {', '.join(AIRFRAMES)}")
         self.payload.validate(f"{path}.payload")
+        check_at_most(f"{path}.payload.mass_kg", self.payload.mass_kg, MAX_FUSELAGE_PAYLOAD_KG, allow_zero=True,
+                      why="kg; the main-tail rotor's spare lift at its stall-limited thrust")
 
 
 # The LWR 4+'s rated payload at the flange, tool included, kg (KUKA LBR 4+ specification;
@@ -292,7 +324,8 @@ class SceneConfig:
     # Add the pole and its fixing to the plant.
     enabled: bool = False
     # Position of the fixing's top face centre in W, m. In front of and below the
-    # hovering helicopter so the arm can reach the pole's grasp point.
+    # hovering helicopter so the arm can reach the pole's grasp point; each component
+    # within ±MAX_SCENE_DISTANCE_M (the mission flies to it inside the safe envelope).
     p_WFixing_m: list[float] = field(default_factory=lambda: [0.9, 0.0, -2.4])
     # The jam (paper sec. V: "the pole was jammed in the fixing"): the pole holds until
     # the pull along its axis exceeds the breakaway force, N (a few times the pole's
@@ -301,9 +334,13 @@ class SceneConfig:
     # then, once it has slipped release_length_m, slides against this friction, N,
     sliding_friction_N: float = 15.0
     release_length_m: float = 0.005
-    # until it leaves the fixing after insertion_depth_m (models/scene: 0.25 m).
+    # until it leaves the fixing after insertion_depth_m (models/scene: 0.25 m). The lengths
+    # have no upper bound: a pole the arm cannot pull out is a scenario the mission fails.
     insertion_depth_m: float = 0.25
-    # Contact stiffness, N/m, and damping, N s/m, of the jammed pole in its fixing.
+    # Contact stiffness, N/m, and damping, N s/m, of the jammed pole in its fixing (with a
+    # discrete plant bounded by its step, MissionScenario: k Δt²/m and c Δt/m < 1 for the
+    # 1.06 kg pole). The forces have no upper bound: a jam the arm cannot break is a
+    # scenario (the mission aborts on mission.max_interaction_force_N).
     jam_stiffness_N_m: float = 20000.0
     jam_damping_N_s_m: float = 200.0
     # How fast the stuck point follows a slipping pole, 1/s (elasto-plastic friction).
@@ -314,7 +351,8 @@ class SceneConfig:
     grasp_damping_N_s_m: float = 100.0
 
     def validate(self, path: str = "scene") -> None:
-        check_finite_vector(f"{path}.p_WFixing_m", self.p_WFixing_m, 3)
+        check_finite_vector(f"{path}.p_WFixing_m", self.p_WFixing_m, 3, bound=MAX_SCENE_DISTANCE_M,
+                            why="m; inside the safe envelope (safety.Envelope)")
         for name in ("breakaway_force_N", "release_length_m", "insertion_depth_m", "jam_stiffness_N_m",
                      "slip_rate_1_s", "grasp_stiffness_N_m"):
             check_positive(f"{path}.{name}", getattr(self, name))
@@ -434,6 +472,8 @@ class RotorConfig:
     # "lumped": hub torques behind a lag plus the gyroscopic torque −ω × h (rotor.py);
     # "flapping": first-order tip-path-plane dynamics per lift rotor (rotor_flapping.py).
     model: str = "lumped"
+    # Bandwidths: each > 0 and at most MAX_ROTOR_BANDWIDTH_HZ (a lag faster than the 1 ms
+    # step, 1/(2π Δt), is no lag the simulations can resolve).
     # Bandwidth of hub-torque generation (cyclic pitch to hub moment), Hz; lumped
     # model only (the flapping model's tip-path plane sets that lag).
     # Paper sec. IV: "limited usually to 20-40 Hz".
@@ -443,22 +483,26 @@ class RotorConfig:
     # Bandwidth of yaw-torque generation (tail-rotor pitch / differential torque), Hz.
     yaw_bandwidth_hz: float = 40.0
     # Spin inertia of one rotor, kg m²; empty: the airframe's N m_b R²/3 (main_tail
-    # 2·3·1.6²/3 = 5.12, flettner 2·2.25·1.45²/3 = 3.15).
+    # 2·3·1.6²/3 = 5.12, flettner 2·2.25·1.45²/3 = 3.15). The blade mass it sets, N m_b,
+    # at most the 102.7 kg fuselage body that carries the blades (models/README.md §3).
     spin_inertia_kg_m2: typing.Optional[float] = None
-    # Rotor speed, rad/s; empty: the airframe's (both 104.7, 1000 rpm).
+    # Rotor speed, rad/s; empty: the airframe's (both 104.7, 1000 rpm). With the radius,
+    # the tip speed Ω R at most MAX_TIP_MACH of the speed of sound (compressibility).
     speed_rad_s: typing.Optional[float] = None
     # +1: the (first) rotor spins counter-clockwise seen from above (momentum along +z of
     # its hub frame); -1: clockwise. The Flettner's second rotor turns the other way.
     spin_direction: int = 1
-    # Rotor radius, m; empty: the airframe's (main_tail 1.6, flettner 1.45).
+    # Rotor radius, m; empty: the airframe's (main_tail 1.6, flettner 1.45); at most
+    # MAX_ROTOR_RADIUS_M.
     radius_m: typing.Optional[float] = None
-    # Flap stiffness of one blade, N m/rad (flapping model); empty: the airframe's.
+    # Flap stiffness of one blade, N m/rad (flapping model); empty: the airframe's. No
+    # upper bound: the stiff-hub limit K_β → ∞ is the lumped rotor, a study of its own.
     flap_stiffness_N_m_rad: typing.Optional[float] = None
     # Apply the main rotor's drag (reaction) torque, from momentum theory.
     drag_torque: bool = False
     # Figure of merit of the rotor in hover (induced power / shaft power), 1.
     figure_of_merit: float = 0.65
-    # Air density (ISA sea level), kg/m³.
+    # Air density (ISA sea level), kg/m³; at most MAX_AIR_DENSITY_KG_M3.
     air_density_kg_m3: float = 1.225
     # Linear aerodynamic damping of fuselage rotation, N m s/rad (0: off), and of its
     # translation, N s/m (0: off): at most MAX_ROTATIONAL_DAMPING_N_M_S and
@@ -499,11 +543,29 @@ class RotorConfig:
     def validate(self, path: str = "rotor") -> None:
         if self.model not in ROTOR_MODELS:
             fail(f"{path}.model", f"unknown rotor model {self.model!r}; allowed: {', '.join(ROTOR_MODELS)}")
-        for name in ("torque_bandwidth_hz", "lift_bandwidth_hz", "yaw_bandwidth_hz", "air_density_kg_m3"):
-            check_positive(f"{path}.{name}", getattr(self, name))
+        for name in ("torque_bandwidth_hz", "lift_bandwidth_hz", "yaw_bandwidth_hz"):
+            check_at_most(f"{path}.{name}", getattr(self, name), MAX_ROTOR_BANDWIDTH_HZ,
+                          why="Hz; 1/(2π·1 ms): a lag faster than the step is not resolved")
+        check_at_most(f"{path}.air_density_kg_m3", self.air_density_kg_m3, MAX_AIR_DENSITY_KG_M3,
+                      why="kg/m^3; the densest air at sea level, −50 °C")
         for name in ("spin_inertia_kg_m2", "speed_rad_s", "radius_m"):
             if getattr(self, name) is not None:
                 check_positive(f"{path}.{name}", getattr(self, name))
+        if self.radius_m is not None:
+            check_at_most(f"{path}.radius_m", self.radius_m, MAX_ROTOR_RADIUS_M,
+                          why="m; the rotor of a 120 kg helicopter (the airframes' 1.45-1.6 m)")
+        for airframe in AIRFRAMES:
+            blades = self.blades(airframe)
+            if blades.blade_count * blades.blade_mass_kg > FUSELAGE_BODY_MASS_KG:
+                fail(f"{path}.spin_inertia_kg_m2", f"{self.spin_inertia_kg_m2:g} kg m^2 means "
+                     f"{blades.blade_count * blades.blade_mass_kg:.4g} kg of blades on the {airframe}, more than the "
+                     f"{FUSELAGE_BODY_MASS_KG:g} kg fuselage body that carries them")
+            tip = blades.speed_rad_s * blades.radius_m
+            if tip > MAX_TIP_MACH * SPEED_OF_SOUND_M_S:
+                name = "speed_rad_s" if self.speed_rad_s is not None else "radius_m"
+                fail(f"{path}.{name}", f"the tip speed Ω R = {tip:.4g} m/s on the {airframe} exceeds "
+                     f"{MAX_TIP_MACH:g} of the speed of sound ({MAX_TIP_MACH * SPEED_OF_SOUND_M_S:.4g} m/s: "
+                     "compressibility, which the blade model does not have)")
         if self.flap_stiffness_N_m_rad is not None:
             check_positive(f"{path}.flap_stiffness_N_m_rad", self.flap_stiffness_N_m_rad, allow_zero=True)
         if self.spin_direction not in (1, -1):
@@ -631,7 +693,9 @@ class ControllerRates:
 class ArmHoldConfig:
     """Joint-space PD + gravity compensation that holds the arm at its initial pose."""
 
-    # Joint stiffness, N m/rad, and damping, N m s/rad, per joint 1..7.
+    # Joint stiffness, N m/rad, and damping, N m s/rad, per joint 1..7; > 0, no upper
+    # bound: the torque is clipped to the effort limits, and a gain the 1 kHz loop cannot
+    # hold diverges, which the run reports.
     stiffness_N_m_rad: list[float] = field(
         default_factory=lambda: [800.0, 800.0, 500.0, 500.0, 200.0, 100.0, 100.0])
     damping_N_m_s_rad: list[float] = field(
@@ -659,7 +723,8 @@ class ProtectionWallConfig:
     enabled: bool = False
     # Wall normal in m (any length > 0), pointing into the allowed half-space, 1.
     normal_m: list[float] = field(default_factory=lambda: [0.0, 0.0, 1.0])
-    # Wall position along the unit normal, m.
+    # Wall position along the unit normal, m: within ±LWR_REACH_M (a wall beyond the arm's
+    # reach is never met, or never left).
     offset_m: float = 0.10
     # Wall stiffness along the normal, N/m (penetration ≈ K_x s / (K_x + k_wall) for a
     # target s beyond the wall: ~1 mm at the defaults for s = 0.05 m).
@@ -671,8 +736,7 @@ class ProtectionWallConfig:
         check_finite_vector(f"{path}.normal_m", self.normal_m, 3)
         if np.linalg.norm(self.normal_m) == 0.0:
             fail(f"{path}.normal_m", "must not be the zero vector")
-        if not math.isfinite(self.offset_m):
-            fail(f"{path}.offset_m", f"must be finite, got {self.offset_m}")
+        check_range(f"{path}.offset_m", self.offset_m, -LWR_REACH_M, LWR_REACH_M, why="m; the LWR's reach")
         check_positive(f"{path}.stiffness_N_m", self.stiffness_N_m)
         check_positive(f"{path}.damping_N_s_m", self.damping_N_s_m, allow_zero=True)
 
@@ -707,6 +771,7 @@ class ImpedanceConfig:
     # prevent the motion of CoG along the y-direction" (lateral CoG motion is what
     # excited the helicopter in x through the rotor's 90° phase shift).
     plane_normal_H: list[float] = field(default_factory=lambda: [0.0, 1.0, 0.0])
+    # The point within ±MAX_BODY_OFFSET_M of Ho (the CoG it holds is on the airframe).
     plane_point_H_m: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     # Where f_CoG acts: "elbow" (origin of lwr_link_4, the 4th joint; eq. 13 of the paper)
     # or "cog" (the arm's CoM itself: τ_CoG is then the exact gradient of -k_cog |d|²/2,
@@ -743,7 +808,7 @@ class ImpedanceConfig:
     # (the yaw at start), N m/rad; weak, it only makes the yaw self-motion that leaves the
     # CoG on the axis settle instead of drifting (0: off).
     yaw_home_stiffness_N_m_rad: float = 0.5
-    # Mode "yaw_axis": |ψ̇_d| limit, rad/s.
+    # Mode "yaw_axis": |ψ̇_d| limit, rad/s; at most the safe envelope's rate (safety.Envelope).
     yaw_rate_limit_rad_s: float = 0.3
     # Mode "yaw_axis": anti-windup, yaw_target stops moving away from the measured yaw
     # beyond this lead, rad.
@@ -782,12 +847,14 @@ class ImpedanceConfig:
         check_finite_vector(f"{path}.plane_normal_H", self.plane_normal_H, 3)
         if np.linalg.norm(self.plane_normal_H) == 0.0:
             fail(f"{path}.plane_normal_H", "must not be the zero vector")
-        check_finite_vector(f"{path}.plane_point_H_m", self.plane_point_H_m, 3)
+        check_finite_vector(f"{path}.plane_point_H_m", self.plane_point_H_m, 3, bound=MAX_BODY_OFFSET_M,
+                            why="m; P holds the arm's CoG, on the airframe")
         if not 0.0 < self.torque_limit_fraction <= 1.0:
             fail(f"{path}.torque_limit_fraction",
                   f"must be in (0, 1], got {self.torque_limit_fraction}")
         check_positive(f"{path}.yaw_joint_damping_N_m_s_rad", self.yaw_joint_damping_N_m_s_rad)
-        check_positive(f"{path}.yaw_rate_limit_rad_s", self.yaw_rate_limit_rad_s)
+        check_at_most(f"{path}.yaw_rate_limit_rad_s", self.yaw_rate_limit_rad_s, Envelope().max_rate_rad_s,
+                      why="rad/s; the safe envelope's rate, beyond which a run counts as diverged")
         check_positive(f"{path}.yaw_home_stiffness_N_m_rad", self.yaw_home_stiffness_N_m_rad,
                         allow_zero=True)
         if not 0.0 < self.yaw_offset_limit_rad <= math.pi:
@@ -841,7 +908,8 @@ class ArmSwingConfig:
     # The swinging joints, numbered 1..7: the shoulder, the elbow and the upper arm
     # move the arm's mass most.
     joints: list[int] = field(default_factory=lambda: [1, 2, 4])
-    # Peak joint rate as a fraction of its rated speed, 1.
+    # Peak joint rate as a fraction of its rated speed, 1: in (0, 1], no joint moves faster
+    # than rated. The period and start have no upper bound (a slower or later swing).
     speed_fraction: float = 1.0
     # One swing, s: with P = 2 s joints 1, 2 swing 70°, joint 4 81° at full speed.
     period_s: float = 2.0
@@ -852,7 +920,8 @@ class ArmSwingConfig:
         if len(self.joints) == 0 or len(set(self.joints)) != len(self.joints) or not all(
                 isinstance(j, (int, np.integer)) and not isinstance(j, bool) and 1 <= j <= 7 for j in self.joints):
             fail(f"{path}.joints", f"expected distinct joint numbers in 1..7, got {self.joints}")
-        check_positive(f"{path}.speed_fraction", self.speed_fraction)
+        check_at_most(f"{path}.speed_fraction", self.speed_fraction, 1.0,
+                      why="of the joint's rated speed, which no joint exceeds")
         check_positive(f"{path}.period_s", self.period_s)
         check_positive(f"{path}.start_s", self.start_s, allow_zero=True)
 
@@ -991,7 +1060,8 @@ class Scenario:
     arm_swing: ArmSwingConfig = field(default_factory=ArmSwingConfig)
     turbulence: TurbulenceConfig = field(default_factory=TurbulenceConfig)
     # Standard gravity, m/s² (ISO 80000-3); 0 (free-fall and momentum studies) to
-    # MAX_GRAVITY_M_S2: no rotor here lifts its airframe at twice g0.
+    # MAX_GRAVITY_M_S2: no rotor here lifts its airframe at twice g0 (thrust-to-weight 1.58
+    # and 1.77 at g0, models/README.md §7.5).
     gravity_m_s2: float = 9.81
 
     def initial_arm_pose(self) -> list[float]:
@@ -1028,8 +1098,8 @@ class Scenario:
             fail(f"{at}arm_swing.enabled",
                  f"the swing drives the joint hold (coupling none), got coupling {self.coupling!r}")
         check_at_most(f"{at}gravity_m_s2", self.gravity_m_s2, MAX_GRAVITY_M_S2, allow_zero=True,
-                      why="m/s^2; the rotors' stall-limited thrust is 1.4 (main_tail) to 1.6 (flettner) times the "
-                          "take-off weight at g0: at 2 g0 none hovers")
+                      why="m/s^2; the rotors' stall-limited thrust is 1.58 (main_tail) and 1.77 (flettner) times "
+                          "the take-off weight at g0: at 2 g0 neither hovers")
         limit = self.speed_limit_m_s()
         why = f"m/s; the hover models' airspeed, advance ratio {MAX_ADVANCE_RATIO:g} of this rotor's tip speed"
         wind = self.turbulence.mean_wind_W_m_s

@@ -7,8 +7,8 @@ schema=MissionScenario)``).
 
 from dataclasses import dataclass, field
 
-from ..config import (LWR_MAX_TCP_SPEED_M_S, LWR_REACH_M, ControllerRates, Scenario, check_at_most,
-                      check_finite_vector, check_positive, fail)
+from ..config import (LWR_MAX_TCP_SPEED_M_S, LWR_REACH_M, SENSOR_CLASS_LIMITS, ControllerRates, Scenario,
+                      check_at_most, check_finite_vector, check_positive, fail)
 from ..faults import FaultConfig, validate_faults
 from ..safety import Envelope
 from ..sensors.estimation import NavigationFilterConfig, TargetTrackerConfig
@@ -17,6 +17,9 @@ from ..sensors.realistic import SensorsConfig
 # The farthest a waypoint or climb may take the helicopter, m: half the safe envelope's
 # distance from the origin (safety.Envelope), which stops a run beyond it as diverged.
 MAX_EXCURSION_M = Envelope().max_distance_m / 2
+
+# The pole's mass (models/scene), kg: what the jam and the grasp springs act on.
+POLE_MASS_KG = 1.06
 
 # The supervisor's phases, in the order of a successful mission, then the abort.
 PHASES = ("navigate", "tracking_on", "approach", "hover_close", "grasp", "pull", "retreat", "done", "abort")
@@ -47,10 +50,11 @@ class MissionConfig:
     pull_height_m: float = 0.45
     # Retreat: climb this far, m.
     retreat_height_m: float = 2.0
-    # Guards: position tolerance, m, and speed, m/s (at most the airframe's speed limit),
-    # for "arrived"; tcp-to-grasp-point distance to close the gripper, m; hover settling
-    # time, s (this, gripper_close_s and release_time_s at most phase_timeout_s: a longer
-    # one would time its phase out first).
+    # Guards: position tolerance, m (at most safe_distance_m: "arrived" is safe), and
+    # speed, m/s (at most the airframe's speed limit), for "arrived"; tcp-to-grasp-point
+    # distance to close the gripper, m (at most the arm's reach); hover settling time, s
+    # (this, gripper_close_s and release_time_s at most phase_timeout_s: a longer one would
+    # time its phase out first).
     arrive_tolerance_m: float = 0.15
     arrive_speed_m_s: float = 0.15
     grasp_tolerance_m: float = 0.02
@@ -72,12 +76,13 @@ class MissionConfig:
     # wall_from_mission is false, when impedance.wall is used as given.
     wall_from_mission: bool = True
     wall_clearance_m: float = 0.05
-    # Abort when the F/T force exceeds this, N (LWR payload class).
+    # Abort when the F/T force exceeds this, N (LWR payload class); at most the F/T
+    # sensor class's range (config.SENSOR_CLASS_LIMITS: beyond it the sensor saturates first).
     max_interaction_force_N: float = 250.0
     # Timeout of every phase, s; no upper bound: a timeout only ends a phase early, and
     # duration_s ends the run.
     phase_timeout_s: float = 40.0
-    # Supervisor period, s.
+    # Supervisor period, s: at most release_time_s, the shortest guard (one period each).
     period_s: float = 0.02
     # Fault responses (README "Faults and safety"): a fault seen in the measurements (the
     # navigation filter's health, vision lost, a stuck F/T or tcp measurement) holds the
@@ -88,10 +93,11 @@ class MissionConfig:
     fault_hold_s: float = 2.0
     abort_climb_m: float = 2.0
     # A measurement bit-identical over this many supervisor periods is stuck (a sensor
-    # with noise never repeats exactly; 0: no such check, for noise-free inputs).
+    # with noise never repeats exactly; 0: no such check, for noise-free inputs); at most
+    # phase_timeout_s of periods (a longer check never fires within a phase).
     stuck_periods: int = 10
     # The run is safe (summary "safe") only with the true helicopter within this of its
-    # position target all along, m.
+    # position target all along, m; at most MAX_EXCURSION_M.
     safe_distance_m: float = 1.0
 
     def validate(self, path: str = "mission") -> None:
@@ -120,6 +126,20 @@ class MissionConfig:
         for name in ("settle_time_s", "gripper_close_s", "release_time_s", "fault_hold_s"):
             check_at_most(f"{path}.{name}", getattr(self, name), self.phase_timeout_s,
                           why="s; phase_timeout_s: its phase would time out first")
+        check_at_most(f"{path}.safe_distance_m", self.safe_distance_m, MAX_EXCURSION_M,
+                      why="m; half the safe envelope's distance (safety.Envelope)")
+        check_at_most(f"{path}.arrive_tolerance_m", self.arrive_tolerance_m, self.safe_distance_m,
+                      why="m; safe_distance_m: an arrival must be safe")
+        for name in ("grasp_tolerance_m", "extraction_margin_m", "wall_clearance_m"):
+            check_at_most(f"{path}.{name}", getattr(self, name), LWR_REACH_M, allow_zero=name == "wall_clearance_m",
+                          why="m; the LWR's reach from shoulder to tcp")
+        check_at_most(f"{path}.max_interaction_force_N", self.max_interaction_force_N,
+                      SENSOR_CLASS_LIMITS["ft"]["force_bias_N"], why="N; the F/T sensor class's range")
+        check_at_most(f"{path}.period_s", self.period_s, self.release_time_s,
+                      why="s; release_time_s, the shortest guard, needs a period")
+        if self.stuck_periods * self.period_s > self.phase_timeout_s:
+            fail(f"{path}.stuck_periods", f"{self.stuck_periods} periods of {self.period_s:g} s exceed "
+                 f"phase_timeout_s ({self.phase_timeout_s:g} s): the check would never fire within a phase")
         if self.release_force_N >= self.max_interaction_force_N:
             fail(f"{path}.release_force_N", f"must be below max_interaction_force_N ({self.max_interaction_force_N:g} "
                  f"N: the abort force), got {self.release_force_N!r}")
@@ -222,6 +242,15 @@ class MissionScenario:
                  f"whole number of plant steps, got a step of {step:g} s")
         if self.scenario.rotor.model == "flapping":
             fail("plant_time_step_s", "the flapping rotor needs the continuous plant: set it to 0")
+        scene = self.scenario.scene
+        # The jam and the grasp are springs on the 1.06 kg pole: the discrete plant integrates
+        # them without overshoot while k Δt²/m and c Δt/m stay below 1.
+        for name, power in (("jam_stiffness_N_m", 2), ("grasp_stiffness_N_m", 2), ("jam_damping_N_s_m", 1),
+                            ("grasp_damping_N_s_m", 1)):
+            value = getattr(scene, name)
+            if value * step ** power / POLE_MASS_KG >= 1.0:
+                fail(f"scenario.scene.{name}", f"must be below {POLE_MASS_KG / step ** power:g} for the {step:g} s "
+                     f"plant step (the {POLE_MASS_KG:g} kg pole on it: k Δt²/m, c Δt/m < 1), got {value!r}")
         slip = self.scenario.scene.slip_rate_1_s * step
         if slip >= 1.0:
             fail("plant_time_step_s", f"the pole's slip (scene.slip_rate_1_s · step = {slip:.3g}) must stay below 1 "
