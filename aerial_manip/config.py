@@ -743,7 +743,12 @@ class ProtectionWallConfig:
 
 @dataclass
 class ImpedanceConfig:
-    """Cartesian impedance + null-space CoG control of the LWR (paper sec. III)."""
+    """Cartesian impedance + null-space CoG control of the LWR (paper sec. III).
+
+    The gains (stiffnesses, dampings) are > 0 (or >= 0) with no upper bound: the commanded
+    torque is clipped to the joints' effort limits, and a gain the 1 kHz loop cannot hold
+    diverges, which the run reports; a larger pinv_damping or yaw_joint_damping only slows
+    the arm or the yaw down."""
 
     # "plane": 7 DoF, arm CoG pulled toward the vertical plane P (experiments of sec. V);
     # "yaw_axis": 8 DoF (Flettner, Fig. 3), helicopter yaw is the first joint and the

@@ -32,6 +32,10 @@ FOUND_ACCEPTED = [
     # Found accepted by the 200-case one-off fuzz of this fix.
     ("mission.fault_hold_s", 1e12),
     ("scenario.impedance.torque_lag_s", 1e12),
+    ("sensors.imu.latency_s", 1e12),  # was a traceback: a 2e15-sample delay line
+    ("scenario.rotor.yaw_bandwidth_hz", 1e12),
+    ("scenario.rotor.radius_m", 1e12),
+    ("scenario.arm_swing.speed_fraction", 1e12),
     ("estimator.initial_velocity_std_m_s", 1e12),
     ("tracker.initial_std_m", -1.0),
 ]
@@ -64,6 +68,14 @@ def test_a_value_the_fuzz_found_accepted_is_one_line_naming_it(field, value, tmp
     ("turbulence: {main_tail: {fuselage_centre_of_pressure_H_m: [0, 0, 0]}}",
      r"fuselage_centre_of_pressure_H_m: expected 9 values, got 3"),
     ("arm: {q0_rad: null}", None),
+    ("airframe: {payload: {mass_kg: 69.0}}", None),
+    ("airframe: {payload: {mass_kg: 70.0}}", r"airframe\.payload\.mass_kg: must be at most 69 \(kg; the main-tail"),
+    # 0.9 Mach at the tip: 306 m/s on the 1.6 m rotor is 191 rad/s.
+    ("rotor: {speed_rad_s: 190.0}", None),
+    ("rotor: {speed_rad_s: 200.0}", r"rotor\.speed_rad_s: the tip speed .* exceeds 0\.9 of the speed of sound"),
+    ("rotor: {spin_inertia_kg_m2: 1000.0}", r"rotor\.spin_inertia_kg_m2: .* kg of blades on the main_tail"),
+    ("rotor: {torque_bandwidth_hz: 160.0}", r"rotor\.torque_bandwidth_hz: must be at most 159\.155"),
+    ("arm_swing: {speed_fraction: 1.01}", r"arm_swing\.speed_fraction: must be at most 1 "),
     ("arm: {q0_rad: [0, 0, 0, 4, 0, 0, 0]}", r"arm\.q0_rad: each value must be within ±3\.14159"),
 ])
 def test_scenario_bounds_at_their_edges(text, match):
@@ -88,6 +100,12 @@ def test_scenario_bounds_at_their_edges(text, match):
                                                          r"controller_rates\.position_hz = 50 Hz"),
     ("scenario: {helicopter_control: {k_p_1_s2: 2500.0}}", r"k_p_1_s2: must be below 2500 1/s\^2"),
     ("sensors: {gps: {position_noise_std_m: 10.0}}", None),
+    ("sensors: {imu: {latency_s: 1.5}}", r"sensors\.imu\.latency_s: must be at most 1 \(the imu sensor class"),
+    ("scenario: {scene: {jam_stiffness_N_m: 1.0e+6}}", None),
+    ("scenario: {scene: {jam_stiffness_N_m: 1.1e+6}}", r"scenario\.scene\.jam_stiffness_N_m: must be below 1\.06e\+06"),
+    ("mission: {period_s: 0.3}", r"mission\.period_s: must be at most 0\.2 \(s; release_time_s"),
+    ("mission: {max_interaction_force_N: 400}", r"mission\.max_interaction_force_N: must be at most 330"),
+    ("mission: {stuck_periods: 3000}", r"mission\.stuck_periods: 3000 periods of 0\.02 s exceed phase_timeout_s"),
     ("sensors: {gps: {position_noise_std_m: 11.0}}", r"sensors\.gps\.position_noise_std_m: must be at most 10 "
                                                       r"\(the gps sensor class's limit"),
 ])
