@@ -109,7 +109,7 @@ def check_at_most(path: str, value: float, high: float, *, why: str, allow_zero:
 FASTEST_CONTROL_PERIOD_S = 0.001
 # The rotor and wind models are hover models, first order in the advance ratio
 # μ = V/(ΩR) (turbulence.py): flight speeds and winds relative to the air are bounded by
-# μ <= 0.1 (16.7 m/s on the main-tail's 1.6 m, 104.7 rad/s rotor; 15.2 m/s on the Flettner's).
+# μ <= 0.1 (16.75 m/s on the main-tail's 1.6 m, 104.7 rad/s rotor; 15.18 m/s on the Flettner's).
 MAX_ADVANCE_RATIO = 0.1
 # Sensor-class limits: the largest noise (1σ), bias or latency of any sensor of each
 # class, field by field (the worst parts of the class, 10-50x the defaults' datasheet
@@ -154,9 +154,9 @@ def check_sensor_limits(path: str, config, sensor_class: str) -> None:
 
 
 # Fuselage damping the 1 ms discrete plant integrates without overshoot (c Δt / I < 1):
-# the main-tail's smallest principal inertia, 12.15 kg m² (models/README.md §5), and the
-# 120 kg take-off mass, over FASTEST_CONTROL_PERIOD_S.
-MAX_ROTATIONAL_DAMPING_N_M_S = 12.15 / FASTEST_CONTROL_PERIOD_S
+# the smaller smallest principal inertia of the fuselages, 9.42 kg m² (main-tail; Flettner
+# 12.15, models/README.md §5), and the 120 kg take-off mass, over FASTEST_CONTROL_PERIOD_S.
+MAX_ROTATIONAL_DAMPING_N_M_S = 9.42 / FASTEST_CONTROL_PERIOD_S
 MAX_TRANSLATIONAL_DAMPING_N_S_M = 120.0 / FASTEST_CONTROL_PERIOD_S
 
 # The rotor's spare lift on the main-tail at its stall-limited thrust (models/README.md
@@ -574,7 +574,7 @@ class RotorConfig:
             fail(f"{path}.figure_of_merit", f"must be in (0, 1], got {self.figure_of_merit}")
         check_at_most(f"{path}.rotational_damping_N_m_s", self.rotational_damping_N_m_s,
                       MAX_ROTATIONAL_DAMPING_N_M_S, allow_zero=True,
-                      why="N m s/rad; the fuselage's smallest principal inertia over the 1 ms plant step")
+                      why="N m s/rad; the fuselages' smallest principal inertia over the 1 ms plant step")
         check_at_most(f"{path}.translational_damping_N_s_m", self.translational_damping_N_s_m,
                       MAX_TRANSLATIONAL_DAMPING_N_S_M, allow_zero=True,
                       why="N s/m; the 120 kg take-off mass over the 1 ms plant step")
@@ -603,8 +603,8 @@ class HelicopterControlConfig:
     k_i_1_s3: float = 0.0
     # Anti-windup: each axis' error entering the integral clipped to this, m (no upper
     # bound: the integral's output is bounded below), and the integral's acceleration k_i ∫e
-    # to ± integral_limit_m_s2 (≈ 10 % of g: a 10 % mass error), at most MAX_GRAVITY_M_S2's
-    # g0 (the whole weight: the integral stands for a model mass error, not for the lift).
+    # to ± integral_limit_m_s2 (≈ 10 % of g: a 10 % mass error), at most g0
+    # (STANDARD_GRAVITY_M_S2, the whole weight: the integral stands for a mass error, not the lift).
     integral_error_limit_m: float = 0.5
     integral_limit_m_s2: float = 1.0
     # The integral runs only while the measured speed is below this, m/s: in a hover, not
