@@ -22,6 +22,8 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
+from .safety import Envelope
+
 AIRFRAMES = ("main_tail", "flettner")
 DECOUPLINGS = ("none", "D", "D_tilde")
 # The rotor model that blocks D and D̃ invert: "same" as ``rotor.model`` (the designer
@@ -52,23 +54,155 @@ def fail(path: str, message: str) -> typing.NoReturn:
     raise ConfigError(f"{path}: {message}")
 
 
-def check_finite_vector(path: str, values, size: int) -> None:
+def _is_real(value) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
+def check_finite_vector(path: str, values, size: int, *, bound: float = math.inf, why: str = "") -> None:
+    """``size`` finite numbers, each of magnitude <= ``bound`` (``why``: the bound's reason)."""
+    if not isinstance(values, (list, tuple, np.ndarray)):
+        fail(path, f"expected a list of {size} numbers, got {values!r}")
     if len(values) != size:
         fail(path, f"expected {size} values, got {len(values)}")
-    if not all(math.isfinite(v) for v in values):
+    if not all(_is_real(v) and math.isfinite(v) for v in values):
         fail(path, f"values must be finite, got {list(values)}")
+    if any(abs(v) > bound for v in values):
+        fail(path, f"each value must be within ±{bound:g}{f' ({why})' if why else ''}, got {list(values)}")
 
 
 def check_finite(path: str, value: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) or not math.isfinite(value):
+    if not _is_real(value) or not math.isfinite(value):
         fail(path, f"must be a finite number, got {value!r}")
 
 
 def check_positive(path: str, value: float, *, allow_zero: bool = False) -> None:
-    ok = value >= 0 if allow_zero else value > 0
-    if not (math.isfinite(value) and ok):
+    ok = _is_real(value) and (value >= 0 if allow_zero else value > 0)
+    if not (ok and math.isfinite(value)):
         bound = ">= 0" if allow_zero else "> 0"
         fail(path, f"must be finite and {bound}, got {value}")
+
+
+def check_range(path: str, value: float, low: float, high: float, *, why: str = "",
+                low_open: bool = False, high_open: bool = False) -> None:
+    """A finite number in [low, high] (an end excluded with ``low_open``/``high_open``);
+    the message gives the interval and ``why`` (the bound's physical reason)."""
+    inside = _is_real(value) and math.isfinite(value) and (
+        (low < value if low_open else low <= value) and (value < high if high_open else value <= high))
+    if not inside:
+        interval = f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
+        fail(path, f"must be in {interval}{f' ({why})' if why else ''}, got {value!r}")
+
+
+def check_at_most(path: str, value: float, high: float, *, why: str, allow_zero: bool = False) -> None:
+    """check_positive with an upper bound: in (0, high] ([0, high] with ``allow_zero``);
+    ``why``: the unit and the bound's physical reason."""
+    check_positive(path, value, allow_zero=allow_zero)
+    if value > high:
+        fail(path, f"must be at most {high:g} ({why}), got {value!r}")
+
+
+# Physical bounds shared by several sections (each field's comment refers to them).
+# The fastest control cycle aboard is the LWR's 1 kHz joint loop (the helicopter's loops
+# run at 50-300 Hz, ControllerRates): a loop gain k (1/s) with k·Δt >= 1 at Δt = 1 ms is
+# faster than any sampled controller here can realise (at k·Δt >= 2 the sampled loop is
+# unstable), so a first-order gain is bounded by 1/Δt and a second-order one (1/s²) by 1/Δt².
+FASTEST_CONTROL_PERIOD_S = 0.001
+# The rotor and wind models are hover models, first order in the advance ratio
+# μ = V/(ΩR) (turbulence.py): flight speeds and winds relative to the air are bounded by
+# μ <= 0.1 (16.75 m/s on the main-tail's 1.6 m, 104.7 rad/s rotor; 15.18 m/s on the Flettner's).
+MAX_ADVANCE_RATIO = 0.1
+# Sensor-class limits: the largest noise (1σ), bias or latency of any sensor of each
+# class, field by field (the worst parts of the class, 10-50x the defaults' datasheet
+# values); a larger value describes no such sensor. A latency of a second is no feedback
+# for loops of 1-300 Hz. Used by the sensors' and estimators' validate(). Fields without a
+# limit and why: vision.max_range_m (a longer range only locks earlier); the estimator's
+# stale_periods, gps_gate_chi2 and gps_rejections_to_flag and the tracker's max_age_s
+# (a larger value only flags a fault later; the phase timeouts still end the mission).
+SENSOR_CLASS_LIMITS = {
+    # IMU, MEMS AHRS class (defaults: Xsens MTi): consumer AHRS hold 1-2° attitude, their
+    # gyros drift up to ±5 °/s at turn-on and their accelerometers ±80 mg.
+    "imu": dict(latency_s=1.0, angle_noise_std_rad=0.1, gyro_noise_std_rad_s=0.1, gyro_bias_rad_s=0.1,
+                gyro_bias_std_rad_s=0.1, accel_noise_std_m_s2=1.0, accel_bias_m_s2=1.0,
+                accel_bias_std_m_s2=1.0),
+    # GPS: a standalone (non-RTK) receiver, 2-5 m and 0.1-0.2 m/s (1σ).
+    "gps": dict(latency_s=1.0, position_noise_std_m=10.0, velocity_noise_std_m_s=1.0),
+    # F/T (ATI Delta class): noise and bias within the 330 N / 30 N m sensing range.
+    "ft": dict(latency_s=1.0, force_noise_std_N=330.0, torque_noise_std_N_m=30.0, force_bias_N=330.0, torque_bias_N_m=30.0),
+    # LWR joint sensors: 0.01 rad is 1 cm at 1 m reach, 200x the arm's repeatability; the
+    # torque noise at most the wrist joints' 38 N m rating.
+    "joints": dict(latency_s=1.0, position_noise_std_rad=0.01, velocity_noise_std_rad_s=0.5, torque_noise_std_N_m=38.0),
+    # Camera tracker at a few metres: a 1 m or 0.1 rad (6°) error tracks nothing.
+    "vision": dict(latency_s=1.0, position_noise_std_m=1.0, orientation_noise_std_rad=0.1),
+    # The estimators' initial uncertainties and random walks: the GPS class's 10 m, 10 m/s,
+    # any attitude (π rad); walks of 1 unit/√s are 100x the sensors' own.
+    "estimator": dict(initial_position_std_m=10.0, initial_velocity_std_m_s=10.0, initial_attitude_std_rad=math.pi,
+                      gyro_bias_walk_rad_s_sqrt_s=1.0, accel_bias_walk_m_s2_sqrt_s=1.0, process_noise_scale=100.0),
+    "tracker": dict(target_walk_m_sqrt_s=1.0, velocity_error_walk_m_s_sqrt_s=1.0,
+                    initial_velocity_error_std_m_s=10.0, initial_std_m=10.0),
+}
+
+
+def check_sensor_limits(path: str, config, sensor_class: str) -> None:
+    """Each field of ``config`` named in SENSOR_CLASS_LIMITS[sensor_class]: a number in
+    [0, limit], or a 3-vector of magnitudes <= limit (a bias)."""
+    for name, limit in SENSOR_CLASS_LIMITS[sensor_class].items():
+        value, why = getattr(config, name), f"the {sensor_class} sensor class's limit, config.SENSOR_CLASS_LIMITS"
+        if isinstance(value, (list, tuple)):
+            check_finite_vector(f"{path}.{name}", value, 3, bound=limit, why=why)
+        else:
+            check_at_most(f"{path}.{name}", value, limit, allow_zero=True, why=why)
+
+
+# Fuselage damping the 1 ms discrete plant integrates without overshoot (c Δt / I < 1):
+# the smaller smallest principal inertia of the fuselages, 9.42 kg m² (main-tail; Flettner
+# 12.15, models/README.md §5), and the 120 kg take-off mass, over FASTEST_CONTROL_PERIOD_S.
+MAX_ROTATIONAL_DAMPING_N_M_S = 9.42 / FASTEST_CONTROL_PERIOD_S
+MAX_TRANSLATIONAL_DAMPING_N_S_M = 120.0 / FASTEST_CONTROL_PERIOD_S
+
+# The rotor's spare lift on the main-tail at its stall-limited thrust (models/README.md
+# §7.5: 1859 N against the 120 kg take-off weight's 1177 N): 69 kg more cannot hover, kg.
+MAX_FUSELAGE_PAYLOAD_KG = 69.0
+# Offsets of a payload's centre of mass from its carrying frame, m: on the airframe (its
+# bluff components lie within ±1 m of Ho, models/README.md §5) or in the gripper.
+MAX_BODY_OFFSET_M = 2.0
+# Rotors: a lag faster than the 1 ms step is not resolved, Hz; the rotor of a 120 kg
+# helicopter, m; tip speeds below 0.9 Mach (compressibility: real advancing tips stay
+# below it), with the ISA sea-level speed of sound, m/s; the densest air at sea level
+# (−50 °C, 1.58 kg/m³), kg/m³.
+MAX_ROTOR_BANDWIDTH_HZ = 1.0 / (2.0 * math.pi * FASTEST_CONTROL_PERIOD_S)
+# The fuselage body that carries the blades, rotor(s) included (models/README.md §3), kg.
+FUSELAGE_BODY_MASS_KG = 102.7
+MAX_ROTOR_RADIUS_M = 5.0
+MAX_TIP_MACH = 0.9
+SPEED_OF_SOUND_M_S = 340.3
+MAX_AIR_DENSITY_KG_M3 = 1.6
+
+# ISO 80000-3 standard gravity, m/s²; a scenario's gravity is at most twice it (Scenario).
+STANDARD_GRAVITY_M_S2 = 9.80665
+MAX_GRAVITY_M_S2 = 2.0 * STANDARD_GRAVITY_M_S2
+KNOT_M_S = 0.514444
+# The largest gust force on the fuselage, N: twice the side force of a severe (45 kt =
+# 23.2 m/s, MIL-F-8785C) gust on the largest side drag area here (flettner 1.28 m²:
+# ½ ρ V² C_D A = 420 N).
+MAX_GUST_FORCE_N = 1000.0
+# Fuselage drag areas, m² (the 1.6 m main rotor's disc, 8 m², bounds what the airframe
+# presents), and centres of pressure, m from Ho: on the airframe (as MAX_BODY_OFFSET_M).
+MAX_DRAG_AREA_M2 = 10.0
+MAX_CENTRE_OF_PRESSURE_M = 2.0
+# The slowest joint-torque loop an LWR model may have, s: 100 of its 1 ms cycles (the
+# LWR's own torque loop closes within about one).
+MAX_TORQUE_LAG_S = 100 * FASTEST_CONTROL_PERIOD_S
+# Half the narrowest LWR joint range (joints 2, 4, 6: ±120°, models/README.md §2.3), rad.
+LWR_NARROWEST_HALF_RANGE_RAD = math.radians(120.0)
+# Where the scene may stand, m: inside the safe envelope, where a mission can fly to it
+# (half safety.Envelope's distance from the origin).
+MAX_SCENE_DISTANCE_M = Envelope().max_distance_m / 2
+# The LWR's reach from the shoulder (joint 2) to the tcp: 0.40 + 0.39 m links, 0.078 m
+# flange, 0.135 m gripper (models/README.md §1), m; and the tcp speed the slowest joint
+# (110 °/s = 1.92 rad/s, joints 1-2) gives at that reach, m/s: no tcp target can be
+# further or move faster.
+LWR_REACH_M = 1.0
+LWR_MAX_TCP_SPEED_M_S = 1.9
 
 
 def check_rotational_inertia(path: str, moments_products) -> None:
@@ -96,17 +230,21 @@ class RigidPayload:
     A zero mass adds nothing to the plant.
     """
 
-    # Mass, kg.
+    # Mass, kg: on the fuselage at most MAX_FUSELAGE_PAYLOAD_KG (the rotor's spare lift),
+    # in the gripper the LWR's rated payload (ArmConfig).
     mass_kg: float = 0.0
-    # Centre of mass in the carrying frame (H for the fuselage, E for the gripper), m.
+    # Centre of mass in the carrying frame (H for the fuselage, E for the gripper), m;
+    # each component within ±MAX_BODY_OFFSET_M (on the airframe, or held by the gripper).
     p_com_m: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     # Inertia about the centre of mass, in the carrying frame's axes:
-    # [Ixx, Iyy, Izz, Ixy, Ixz, Iyz], kg m².
+    # [Ixx, Iyy, Izz, Ixy, Ixz, Iyz], kg m²; positive semi-definite and physical (the
+    # triangle inequality), no upper bound of its own.
     inertia_kg_m2: list[float] = field(default_factory=lambda: [0.0] * 6)
 
     def validate(self, path: str) -> None:
         check_positive(f"{path}.mass_kg", self.mass_kg, allow_zero=True)
-        check_finite_vector(f"{path}.p_com_m", self.p_com_m, 3)
+        check_finite_vector(f"{path}.p_com_m", self.p_com_m, 3, bound=MAX_BODY_OFFSET_M,
+                            why="m; on the airframe or in the gripper")
         check_rotational_inertia(f"{path}.inertia_kg_m2", self.inertia_kg_m2)
 
 
@@ -127,6 +265,8 @@ class AirframeConfig:
         if self.name not in AIRFRAMES:
             fail(f"{path}.name", f"unknown airframe {self.name!r}; allowed: {', '.join(AIRFRAMES)}")
         self.payload.validate(f"{path}.payload")
+        check_at_most(f"{path}.payload.mass_kg", self.payload.mass_kg, MAX_FUSELAGE_PAYLOAD_KG, allow_zero=True,
+                      why="kg; the main-tail rotor's spare lift at its stall-limited thrust")
 
 
 # The LWR 4+'s rated payload at the flange, tool included, kg (KUKA LBR 4+ specification;
@@ -141,17 +281,19 @@ GRIPPER_MASS_KG = 1.3
 class ArmConfig:
     """The LWR arm under the fuselage."""
 
-    # Initial joint angles q1..q7, rad; empty (the default): the airframe's standard
-    # pose, ARM_POSES[airframe.name] (see Scenario.initial_arm_pose).
-    q0_rad: list[float] = field(default_factory=list)
+    # Initial joint angles q1..q7, rad: 7 values, or null (the default) for the airframe's
+    # standard pose, ARM_POSES[airframe.name] (see Scenario.initial_arm_pose); the joint
+    # limits are checked against the model's (plant.py).
+    q0_rad: typing.Optional[list[float]] = None
     # Mount the gripper on the flange.
     gripper: bool = True
     # An object held by the gripper (frame E); zero by default.
     payload: RigidPayload = field(default_factory=RigidPayload)
 
     def validate(self, path: str = "arm") -> None:
-        if len(self.q0_rad) != 0:
-            check_finite_vector(f"{path}.q0_rad", self.q0_rad, 7)
+        if self.q0_rad is not None:
+            check_finite_vector(f"{path}.q0_rad", self.q0_rad, 7, bound=math.pi,
+                                why="no LWR joint turns past ±170°; plant.py checks each joint's limits")
         self.payload.validate(f"{path}.payload")
         if self.payload.mass_kg > 0 and not self.gripper:
             fail(f"{path}.payload", "a payload needs the gripper (arm.gripper: true)")
@@ -182,7 +324,8 @@ class SceneConfig:
     # Add the pole and its fixing to the plant.
     enabled: bool = False
     # Position of the fixing's top face centre in W, m. In front of and below the
-    # hovering helicopter so the arm can reach the pole's grasp point.
+    # hovering helicopter so the arm can reach the pole's grasp point; each component
+    # within ±MAX_SCENE_DISTANCE_M (the mission flies to it inside the safe envelope).
     p_WFixing_m: list[float] = field(default_factory=lambda: [0.9, 0.0, -2.4])
     # The jam (paper sec. V: "the pole was jammed in the fixing"): the pole holds until
     # the pull along its axis exceeds the breakaway force, N (a few times the pole's
@@ -191,9 +334,13 @@ class SceneConfig:
     # then, once it has slipped release_length_m, slides against this friction, N,
     sliding_friction_N: float = 15.0
     release_length_m: float = 0.005
-    # until it leaves the fixing after insertion_depth_m (models/scene: 0.25 m).
+    # until it leaves the fixing after insertion_depth_m (models/scene: 0.25 m). The lengths
+    # have no upper bound: a pole the arm cannot pull out is a scenario the mission fails.
     insertion_depth_m: float = 0.25
-    # Contact stiffness, N/m, and damping, N s/m, of the jammed pole in its fixing.
+    # Contact stiffness, N/m, and damping, N s/m, of the jammed pole in its fixing (with a
+    # discrete plant bounded by its step, MissionScenario: k Δt²/m and c Δt/m < 1 for the
+    # 1.06 kg pole). The forces have no upper bound: a jam the arm cannot break is a
+    # scenario (the mission aborts on mission.max_interaction_force_N).
     jam_stiffness_N_m: float = 20000.0
     jam_damping_N_s_m: float = 200.0
     # How fast the stuck point follows a slipping pole, 1/s (elasto-plastic friction).
@@ -204,7 +351,8 @@ class SceneConfig:
     grasp_damping_N_s_m: float = 100.0
 
     def validate(self, path: str = "scene") -> None:
-        check_finite_vector(f"{path}.p_WFixing_m", self.p_WFixing_m, 3)
+        check_finite_vector(f"{path}.p_WFixing_m", self.p_WFixing_m, 3, bound=MAX_SCENE_DISTANCE_M,
+                            why="m; inside the safe envelope (safety.Envelope)")
         for name in ("breakaway_force_N", "release_length_m", "insertion_depth_m", "jam_stiffness_N_m",
                      "slip_rate_1_s", "grasp_stiffness_N_m"):
             check_positive(f"{path}.{name}", getattr(self, name))
@@ -324,6 +472,8 @@ class RotorConfig:
     # "lumped": hub torques behind a lag plus the gyroscopic torque −ω × h (rotor.py);
     # "flapping": first-order tip-path-plane dynamics per lift rotor (rotor_flapping.py).
     model: str = "lumped"
+    # Bandwidths: each > 0 and at most MAX_ROTOR_BANDWIDTH_HZ (a lag faster than the 1 ms
+    # step, 1/(2π Δt), is no lag the simulations can resolve).
     # Bandwidth of hub-torque generation (cyclic pitch to hub moment), Hz; lumped
     # model only (the flapping model's tip-path plane sets that lag).
     # Paper sec. IV: "limited usually to 20-40 Hz".
@@ -333,26 +483,32 @@ class RotorConfig:
     # Bandwidth of yaw-torque generation (tail-rotor pitch / differential torque), Hz.
     yaw_bandwidth_hz: float = 40.0
     # Spin inertia of one rotor, kg m²; empty: the airframe's N m_b R²/3 (main_tail
-    # 2·3·1.6²/3 = 5.12, flettner 2·2.25·1.45²/3 = 3.15).
+    # 2·3·1.6²/3 = 5.12, flettner 2·2.25·1.45²/3 = 3.15). The blade mass it sets, N m_b,
+    # at most the 102.7 kg fuselage body that carries the blades (models/README.md §3).
     spin_inertia_kg_m2: typing.Optional[float] = None
-    # Rotor speed, rad/s; empty: the airframe's (both 104.7, 1000 rpm).
+    # Rotor speed, rad/s; empty: the airframe's (both 104.7, 1000 rpm). With the radius,
+    # the tip speed Ω R at most MAX_TIP_MACH of the speed of sound (compressibility).
     speed_rad_s: typing.Optional[float] = None
     # +1: the (first) rotor spins counter-clockwise seen from above (momentum along +z of
     # its hub frame); -1: clockwise. The Flettner's second rotor turns the other way.
     spin_direction: int = 1
-    # Rotor radius, m; empty: the airframe's (main_tail 1.6, flettner 1.45).
+    # Rotor radius, m; empty: the airframe's (main_tail 1.6, flettner 1.45); at most
+    # MAX_ROTOR_RADIUS_M.
     radius_m: typing.Optional[float] = None
-    # Flap stiffness of one blade, N m/rad (flapping model); empty: the airframe's.
+    # Flap stiffness of one blade, N m/rad (flapping model); empty: the airframe's. No
+    # upper bound: the stiff-hub limit K_β → ∞ is the lumped rotor, a study of its own.
     flap_stiffness_N_m_rad: typing.Optional[float] = None
     # Apply the main rotor's drag (reaction) torque, from momentum theory.
     drag_torque: bool = False
     # Figure of merit of the rotor in hover (induced power / shaft power), 1.
     figure_of_merit: float = 0.65
-    # Air density (ISA sea level), kg/m³.
+    # Air density (ISA sea level), kg/m³; at most MAX_AIR_DENSITY_KG_M3.
     air_density_kg_m3: float = 1.225
-    # Linear aerodynamic damping of fuselage rotation, N m s/rad (0: off).
+    # Linear aerodynamic damping of fuselage rotation, N m s/rad (0: off), and of its
+    # translation, N s/m (0: off): at most MAX_ROTATIONAL_DAMPING_N_M_S and
+    # MAX_TRANSLATIONAL_DAMPING_N_S_M, the fuselage's inertia over the 1 ms plant step
+    # (c Δt / I < 1: beyond it the discrete plant's damping overshoots and diverges).
     rotational_damping_N_m_s: float = 0.0
-    # Linear aerodynamic damping of fuselage translation, N s/m (0: off).
     translational_damping_N_s_m: float = 0.0
     # Physical limits (models/README.md §7.5), applied to the commands in every diagram:
     # the blade loading C_T/σ at which the blades stall in hover, 1 (0.12–0.14 [JOH]),
@@ -387,19 +543,41 @@ class RotorConfig:
     def validate(self, path: str = "rotor") -> None:
         if self.model not in ROTOR_MODELS:
             fail(f"{path}.model", f"unknown rotor model {self.model!r}; allowed: {', '.join(ROTOR_MODELS)}")
-        for name in ("torque_bandwidth_hz", "lift_bandwidth_hz", "yaw_bandwidth_hz", "air_density_kg_m3"):
-            check_positive(f"{path}.{name}", getattr(self, name))
+        for name in ("torque_bandwidth_hz", "lift_bandwidth_hz", "yaw_bandwidth_hz"):
+            check_at_most(f"{path}.{name}", getattr(self, name), MAX_ROTOR_BANDWIDTH_HZ,
+                          why="Hz; 1/(2π·1 ms): a lag faster than the step is not resolved")
+        check_at_most(f"{path}.air_density_kg_m3", self.air_density_kg_m3, MAX_AIR_DENSITY_KG_M3,
+                      why="kg/m^3; the densest air at sea level, −50 °C")
         for name in ("spin_inertia_kg_m2", "speed_rad_s", "radius_m"):
             if getattr(self, name) is not None:
                 check_positive(f"{path}.{name}", getattr(self, name))
+        if self.radius_m is not None:
+            check_at_most(f"{path}.radius_m", self.radius_m, MAX_ROTOR_RADIUS_M,
+                          why="m; the rotor of a 120 kg helicopter (the airframes' 1.45-1.6 m)")
+        for airframe in AIRFRAMES:
+            blades = self.blades(airframe)
+            if blades.blade_count * blades.blade_mass_kg > FUSELAGE_BODY_MASS_KG:
+                fail(f"{path}.spin_inertia_kg_m2", f"{self.spin_inertia_kg_m2:g} kg m^2 means "
+                     f"{blades.blade_count * blades.blade_mass_kg:.4g} kg of blades on the {airframe}, more than the "
+                     f"{FUSELAGE_BODY_MASS_KG:g} kg fuselage body that carries them")
+            tip = blades.speed_rad_s * blades.radius_m
+            if tip > MAX_TIP_MACH * SPEED_OF_SOUND_M_S:
+                name = "speed_rad_s" if self.speed_rad_s is not None else "radius_m"
+                fail(f"{path}.{name}", f"the tip speed Ω R = {tip:.4g} m/s on the {airframe} exceeds "
+                     f"{MAX_TIP_MACH:g} of the speed of sound ({MAX_TIP_MACH * SPEED_OF_SOUND_M_S:.4g} m/s: "
+                     "compressibility, which the blade model does not have)")
         if self.flap_stiffness_N_m_rad is not None:
             check_positive(f"{path}.flap_stiffness_N_m_rad", self.flap_stiffness_N_m_rad, allow_zero=True)
         if self.spin_direction not in (1, -1):
             fail(f"{path}.spin_direction", f"must be 1 or -1, got {self.spin_direction}")
         if not 0.0 < self.figure_of_merit <= 1.0:
             fail(f"{path}.figure_of_merit", f"must be in (0, 1], got {self.figure_of_merit}")
-        for name in ("rotational_damping_N_m_s", "translational_damping_N_s_m"):
-            check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
+        check_at_most(f"{path}.rotational_damping_N_m_s", self.rotational_damping_N_m_s,
+                      MAX_ROTATIONAL_DAMPING_N_M_S, allow_zero=True,
+                      why="N m s/rad; the fuselages' smallest principal inertia over the 1 ms plant step")
+        check_at_most(f"{path}.translational_damping_N_s_m", self.translational_damping_N_s_m,
+                      MAX_TRANSLATIONAL_DAMPING_N_S_M, allow_zero=True,
+                      why="N s/m; the 120 kg take-off mass over the 1 ms plant step")
         if not 0.0 < self.max_blade_loading <= 0.2:
             fail(f"{path}.max_blade_loading", f"must be a blade loading C_T/sigma in (0, 0.2], got "
                  f"{self.max_blade_loading}")
@@ -411,6 +589,10 @@ class RotorConfig:
 class HelicopterControlConfig:
     """Position, orientation (paper Fig. 4) and yaw loops of the helicopter."""
 
+    # Every gain > 0 and, as a loop rate, below what the fastest control cycle aboard
+    # realises (FASTEST_CONTROL_PERIOD_S: k <= 1/Δt, k_p <= 1/Δt²); a mission also bounds
+    # each by its own loop's sample rate (MissionScenario: k·T < 1). No tighter bound here:
+    # the stability studies sweep the gains into instability on purpose.
     # Position gain: desired acceleration per metre of position error, 1/s².
     k_p_1_s2: float = 1.0
     # Outer velocity gain k_v of the paper's sec. II (v̇ = -k_v v), 1/s.
@@ -419,12 +601,16 @@ class HelicopterControlConfig:
     # nominal model's mass error δ sags a PD-held hover by δ g / k_p (≈ 0.5 m at 5 %);
     # the integral removes it. Stable with k_p and k_v while k_i < k_p k_v (Routh).
     k_i_1_s3: float = 0.0
-    # Anti-windup: each axis' error entering the integral clipped to this, m, and the
-    # integral's acceleration k_i ∫e to ± integral_limit_m_s2 (≈ 10 % of g: a 10 % mass error).
+    # Anti-windup: each axis' error entering the integral clipped to this, m (no upper
+    # bound: the integral's output is bounded below), and the integral's acceleration k_i ∫e
+    # to ± integral_limit_m_s2 (≈ 10 % of g: a 10 % mass error), at most g0
+    # (STANDARD_GRAVITY_M_S2, the whole weight: the integral stands for a mass error, not the lift).
     integral_error_limit_m: float = 0.5
     integral_limit_m_s2: float = 1.0
     # The integral runs only while the measured speed is below this, m/s: in a hover, not
     # while the helicopter flies after a moving target (the PD's lag k_v v / k_p is no offset).
+    # At most the airframe's speed limit (MAX_ADVANCE_RATIO; Scenario.validate): above it
+    # the integral would never freeze.
     integral_speed_limit_m_s: float = 0.2
     # Orientation gain K_q (roll, pitch): desired angle rate per rad of error, 1/s.
     k_q_1_s: float = 6.0
@@ -444,14 +630,19 @@ class HelicopterControlConfig:
     compensator: bool = False
 
     def validate(self, path: str = "helicopter_control") -> None:
-        for name in ("k_p_1_s2", "k_v_1_s", "k_q_1_s", "k_u_1_s", "k_yaw_1_s", "k_yaw_rate_1_s"):
-            check_positive(f"{path}.{name}", getattr(self, name))
+        fastest = 1.0 / FASTEST_CONTROL_PERIOD_S
+        why = f"a loop faster than the {fastest:g} Hz of the fastest control cycle aboard"
+        for name in ("k_v_1_s", "k_q_1_s", "k_u_1_s", "k_yaw_1_s", "k_yaw_rate_1_s"):
+            check_at_most(f"{path}.{name}", getattr(self, name), fastest, why=f"1/s; above: {why}")
+        check_at_most(f"{path}.k_p_1_s2", self.k_p_1_s2, fastest ** 2, why=f"1/s^2; above: {why}")
         check_positive(f"{path}.k_i_1_s3", self.k_i_1_s3, allow_zero=True)
         if self.k_i_1_s3 >= self.k_p_1_s2 * self.k_v_1_s:
             fail(f"{path}.k_i_1_s3", f"{self.k_i_1_s3} makes the position loop unstable: it needs k_i < k_p k_v "
                  f"= {self.k_p_1_s2 * self.k_v_1_s:g} 1/s³ (Routh, s³ + k_v s² + k_p s + k_i)")
-        for name in ("integral_error_limit_m", "integral_limit_m_s2", "integral_speed_limit_m_s"):
+        for name in ("integral_error_limit_m", "integral_speed_limit_m_s"):
             check_positive(f"{path}.{name}", getattr(self, name))
+        check_at_most(f"{path}.integral_limit_m_s2", self.integral_limit_m_s2, STANDARD_GRAVITY_M_S2,
+                      why="m/s^2; g0: the integral stands for a model mass error, at most the whole weight")
         if self.decoupling not in DECOUPLINGS:
             fail(f"{path}.decoupling",
                   f"unknown decoupling {self.decoupling!r}; allowed: {', '.join(DECOUPLINGS)}")
@@ -505,7 +696,9 @@ class ControllerRates:
 class ArmHoldConfig:
     """Joint-space PD + gravity compensation that holds the arm at its initial pose."""
 
-    # Joint stiffness, N m/rad, and damping, N m s/rad, per joint 1..7.
+    # Joint stiffness, N m/rad, and damping, N m s/rad, per joint 1..7; > 0, no upper
+    # bound: the torque is clipped to the effort limits, and a gain the 1 kHz loop cannot
+    # hold diverges, which the run reports.
     stiffness_N_m_rad: list[float] = field(
         default_factory=lambda: [800.0, 800.0, 500.0, 500.0, 200.0, 100.0, 100.0])
     damping_N_m_s_rad: list[float] = field(
@@ -533,7 +726,8 @@ class ProtectionWallConfig:
     enabled: bool = False
     # Wall normal in m (any length > 0), pointing into the allowed half-space, 1.
     normal_m: list[float] = field(default_factory=lambda: [0.0, 0.0, 1.0])
-    # Wall position along the unit normal, m.
+    # Wall position along the unit normal, m: within ±LWR_REACH_M (a wall beyond the arm's
+    # reach is never met, or never left).
     offset_m: float = 0.10
     # Wall stiffness along the normal, N/m (penetration ≈ K_x s / (K_x + k_wall) for a
     # target s beyond the wall: ~1 mm at the defaults for s = 0.05 m).
@@ -545,21 +739,28 @@ class ProtectionWallConfig:
         check_finite_vector(f"{path}.normal_m", self.normal_m, 3)
         if np.linalg.norm(self.normal_m) == 0.0:
             fail(f"{path}.normal_m", "must not be the zero vector")
-        if not math.isfinite(self.offset_m):
-            fail(f"{path}.offset_m", f"must be finite, got {self.offset_m}")
+        check_range(f"{path}.offset_m", self.offset_m, -LWR_REACH_M, LWR_REACH_M, why="m; the LWR's reach")
         check_positive(f"{path}.stiffness_N_m", self.stiffness_N_m)
         check_positive(f"{path}.damping_N_s_m", self.damping_N_s_m, allow_zero=True)
 
 
 @dataclass
 class ImpedanceConfig:
-    """Cartesian impedance + null-space CoG control of the LWR (paper sec. III)."""
+    """Cartesian impedance + null-space CoG control of the LWR (paper sec. III).
+
+    The gains (stiffnesses, dampings) are > 0 (or >= 0) with no upper bound: the commanded
+    torque is clipped to the joints' effort limits, and a gain the 1 kHz loop cannot hold
+    diverges, which the run reports; a larger pinv_damping or yaw_joint_damping only slows
+    the arm or the yaw down."""
 
     # "plane": 7 DoF, arm CoG pulled toward the vertical plane P (experiments of sec. V);
     # "yaw_axis": 8 DoF (Flettner, Fig. 3), helicopter yaw is the first joint and the
     # CoG is pulled toward the yaw axis (output ``yaw_target`` drives the yaw loop).
     mode: str = "plane"
-    # K_x, diagonal in the arm-base axes m: [x, y, z] N/m, then [rx, ry, rz] N m/rad.
+    # K_x, diagonal in the arm-base axes m: [x, y, z] N/m, then [rx, ry, rz] N m/rad; each
+    # > 0, no upper bound: the commanded torque is clipped to the joints' effort limits
+    # (torque_limit_fraction), and a stiffness the 1 kHz loop cannot hold diverges, which
+    # the run reports (studies use stiffer gains to saturate the joints on purpose).
     stiffness_diag: list[float] = field(
         default_factory=lambda: [800.0, 800.0, 800.0, 60.0, 60.0, 60.0])
     # D_x, diagonal in m: [x, y, z] N s/m, then [rx, ry, rz] N m s/rad. Damping ratio
@@ -578,6 +779,7 @@ class ImpedanceConfig:
     # prevent the motion of CoG along the y-direction" (lateral CoG motion is what
     # excited the helicopter in x through the rotor's 90° phase shift).
     plane_normal_H: list[float] = field(default_factory=lambda: [0.0, 1.0, 0.0])
+    # The point within ±MAX_BODY_OFFSET_M of Ho (the CoG it holds is on the airframe).
     plane_point_H_m: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     # Where f_CoG acts: "elbow" (origin of lwr_link_4, the 4th joint; eq. 13 of the paper)
     # or "cog" (the arm's CoM itself: τ_CoG is then the exact gradient of -k_cog |d|²/2,
@@ -590,7 +792,8 @@ class ImpedanceConfig:
     null_space_damping_N_m_s_rad: float = 4.0
     # Joint-limit avoidance in the null space: a spring pushes each joint back once it is
     # within the margin of its limit (the continuous plant does not enforce the limits),
-    # N m/rad (0: off), and the margin, rad.
+    # N m/rad (0: off), and the margin, rad: at most half the narrowest joint range
+    # (LWR_NARROWEST_HALF_RANGE_RAD, joints 2, 4, 6: ±120°), else the spring acts on every pose.
     joint_limit_stiffness_N_m_rad: float = 100.0
     joint_limit_margin_rad: float = 0.25
     # λ of the damped pseudo-inverse J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹ (0: Moore–Penrose), in the
@@ -601,7 +804,7 @@ class ImpedanceConfig:
     # that the commanded torque is clipped to, 1.
     torque_limit_fraction: float = 1.0
     # Time constant of the LWR's joint-torque loop (first order), s; 0: ideal (no
-    # JointTorqueLag is inserted).
+    # JointTorqueLag is inserted); at most MAX_TORQUE_LAG_S.
     torque_lag_s: float = 0.0
     # Mode "yaw_axis": admittance of the yaw joint. The controller integrates
     # ψ̇_d = τ_ψ / b_ψ (τ_ψ: the yaw-joint component of the 8-joint null-space torque of
@@ -613,7 +816,7 @@ class ImpedanceConfig:
     # (the yaw at start), N m/rad; weak, it only makes the yaw self-motion that leaves the
     # CoG on the axis settle instead of drifting (0: off).
     yaw_home_stiffness_N_m_rad: float = 0.5
-    # Mode "yaw_axis": |ψ̇_d| limit, rad/s.
+    # Mode "yaw_axis": |ψ̇_d| limit, rad/s; at most the safe envelope's rate (safety.Envelope).
     yaw_rate_limit_rad_s: float = 0.3
     # Mode "yaw_axis": anti-windup, yaw_target stops moving away from the measured yaw
     # beyond this lead, rad.
@@ -642,18 +845,24 @@ class ImpedanceConfig:
                     fail(f"{path}.{name}[{i}]",
                           f"must be > 0 ({matrix} symmetric positive definite), got {value}")
         for name in ("cog_stiffness_N_m", "cog_damping_N_s_m", "null_space_damping_N_m_s_rad",
-                     "pinv_damping", "torque_lag_s", "joint_limit_stiffness_N_m_rad",
-                     "joint_limit_margin_rad"):
+                     "pinv_damping", "torque_lag_s", "joint_limit_stiffness_N_m_rad"):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
+        check_at_most(f"{path}.torque_lag_s", self.torque_lag_s, MAX_TORQUE_LAG_S, allow_zero=True,
+                      why="s; a torque loop 100x slower than the LWR's 1 kHz cycle is no torque-controlled joint")
+        check_at_most(f"{path}.joint_limit_margin_rad", self.joint_limit_margin_rad, LWR_NARROWEST_HALF_RANGE_RAD,
+                      allow_zero=True, why="rad; half the narrowest joint range, ±120°: beyond it the spring acts "
+                                           "on every pose")
         check_finite_vector(f"{path}.plane_normal_H", self.plane_normal_H, 3)
         if np.linalg.norm(self.plane_normal_H) == 0.0:
             fail(f"{path}.plane_normal_H", "must not be the zero vector")
-        check_finite_vector(f"{path}.plane_point_H_m", self.plane_point_H_m, 3)
+        check_finite_vector(f"{path}.plane_point_H_m", self.plane_point_H_m, 3, bound=MAX_BODY_OFFSET_M,
+                            why="m; P holds the arm's CoG, on the airframe")
         if not 0.0 < self.torque_limit_fraction <= 1.0:
             fail(f"{path}.torque_limit_fraction",
                   f"must be in (0, 1], got {self.torque_limit_fraction}")
         check_positive(f"{path}.yaw_joint_damping_N_m_s_rad", self.yaw_joint_damping_N_m_s_rad)
-        check_positive(f"{path}.yaw_rate_limit_rad_s", self.yaw_rate_limit_rad_s)
+        check_at_most(f"{path}.yaw_rate_limit_rad_s", self.yaw_rate_limit_rad_s, Envelope().max_rate_rad_s,
+                      why="rad/s; the safe envelope's rate, beyond which a run counts as diverged")
         check_positive(f"{path}.yaw_home_stiffness_N_m_rad", self.yaw_home_stiffness_N_m_rad,
                         allow_zero=True)
         if not 0.0 < self.yaw_offset_limit_rad <= math.pi:
@@ -668,20 +877,25 @@ class DisturbanceConfig:
 
     # Apply the gust and the end-effector target motion.
     enabled: bool = False
-    # Lateral gust on the fuselage: a (1 − cos) pulse of this peak force along W y, N.
+    # Lateral gust on the fuselage: a (1 − cos) pulse of this peak force along W y, N;
+    # |peak| <= MAX_GUST_FORCE_N.
     gust_peak_N: float = 80.0
-    # Gust start and duration, s.
+    # Gust start and duration, s; no upper bound: the force is bounded, and a longer
+    # gust is a steadier side force.
     gust_start_s: float = 1.0
     gust_duration_s: float = 2.0
-    # Slow end-effector target motion along W y: amplitude (m) and period (s) of
-    # a (1 − cos) sway that starts at rest at ``target_start_s``.
+    # Slow end-effector target motion along W y: amplitude (m; |A| <= LWR_REACH_M, the
+    # arm's reach) and period (s) of a (1 − cos) sway that starts at rest at
+    # ``target_start_s``. The start times have no upper bound: a later start only never comes.
     target_amplitude_m: float = 0.05
     target_period_s: float = 8.0
     target_start_s: float = 0.5
 
     def validate(self, path: str = "disturbance") -> None:
-        if not math.isfinite(self.gust_peak_N) or not math.isfinite(self.target_amplitude_m):
-            fail(path, "gust_peak_N and target_amplitude_m must be finite")
+        check_range(f"{path}.gust_peak_N", self.gust_peak_N, -MAX_GUST_FORCE_N, MAX_GUST_FORCE_N,
+                    why="N; twice the side force of a severe 45-kt gust on the fuselage")
+        check_range(f"{path}.target_amplitude_m", self.target_amplitude_m, -LWR_REACH_M, LWR_REACH_M,
+                    why="m; the LWR's reach")
         for name in ("gust_start_s", "target_start_s"):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
         for name in ("gust_duration_s", "target_period_s"):
@@ -702,7 +916,8 @@ class ArmSwingConfig:
     # The swinging joints, numbered 1..7: the shoulder, the elbow and the upper arm
     # move the arm's mass most.
     joints: list[int] = field(default_factory=lambda: [1, 2, 4])
-    # Peak joint rate as a fraction of its rated speed, 1.
+    # Peak joint rate as a fraction of its rated speed, 1: in (0, 1], no joint moves faster
+    # than rated. The period and start have no upper bound (a slower or later swing).
     speed_fraction: float = 1.0
     # One swing, s: with P = 2 s joints 1, 2 swing 70°, joint 4 81° at full speed.
     period_s: float = 2.0
@@ -713,7 +928,8 @@ class ArmSwingConfig:
         if len(self.joints) == 0 or len(set(self.joints)) != len(self.joints) or not all(
                 isinstance(j, (int, np.integer)) and not isinstance(j, bool) and 1 <= j <= 7 for j in self.joints):
             fail(f"{path}.joints", f"expected distinct joint numbers in 1..7, got {self.joints}")
-        check_positive(f"{path}.speed_fraction", self.speed_fraction)
+        check_at_most(f"{path}.speed_fraction", self.speed_fraction, 1.0,
+                      why="of the joint's rated speed, which no joint exceeds")
         check_positive(f"{path}.period_s", self.period_s)
         check_positive(f"{path}.start_s", self.start_s, allow_zero=True)
 
@@ -736,18 +952,22 @@ class AirframeAerodynamics:
     """
 
     # Equivalent flat-plate areas Σ C_D A of the fuselage (bluff components of
-    # models/README.md §5 projected along x_H, y_H, z_H), m².
+    # models/README.md §5 projected along x_H, y_H, z_H), m²; each at most
+    # MAX_DRAG_AREA_M2 (the main rotor's disc, π 1.6² = 8 m², bounds what the airframe presents).
     fuselage_drag_area_m2: list[float] = field(default_factory=lambda: [0.41, 1.13, 0.87])
     # Where the x, y and z drag forces act (centroids of those C_D A), in H, m:
-    # [x, y, z] of the x-force, then of the y-force, then of the z-force (9 values).
+    # [x, y, z] of the x-force, then of the y-force, then of the z-force (9 values), each
+    # within ±MAX_CENTRE_OF_PRESSURE_M of Ho: on the airframe.
     fuselage_centre_of_pressure_H_m: list[float] = field(default_factory=lambda: [
         0.07, 0.0, -0.06, -0.21, 0.0, 0.0, -0.06, 0.0, -0.05])
 
     def validate(self, path: str) -> None:
         check_finite_vector(f"{path}.fuselage_drag_area_m2", self.fuselage_drag_area_m2, 3)
         for i, value in enumerate(self.fuselage_drag_area_m2):
-            check_positive(f"{path}.fuselage_drag_area_m2[{i}]", value, allow_zero=True)
-        check_finite_vector(f"{path}.fuselage_centre_of_pressure_H_m", self.fuselage_centre_of_pressure_H_m, 9)
+            check_at_most(f"{path}.fuselage_drag_area_m2[{i}]", value, MAX_DRAG_AREA_M2, allow_zero=True,
+                          why="m^2; the main rotor's disc bounds what the airframe presents")
+        check_finite_vector(f"{path}.fuselage_centre_of_pressure_H_m", self.fuselage_centre_of_pressure_H_m, 9,
+                            bound=MAX_CENTRE_OF_PRESSURE_M, why="m from Ho: on the airframe")
 
 
 @dataclass
@@ -761,14 +981,16 @@ class TurbulenceConfig:
     enabled: bool = False
     # Turbulence intensity, one of TURBULENCE_W20_KT: W20 = 15 / 30 / 45 kt.
     intensity: str = "light"
-    # W20 in m/s to use instead of the intensity's (0: use ``intensity``), m/s.
+    # W20 in m/s to use instead of the intensity's (0: use ``intensity``), m/s; at most
+    # severe's 45 kt (23.2 m/s), where MIL-F-8785C's low-altitude intensities end.
     wind_speed_at_20ft_m_s: float = 0.0
     # Height above ground of the scale laws, m, within TURBULENCE_ALTITUDE_RANGE_M
     # (10-1000 ft); the hover over the pole is ~10 m up.
     altitude_m: float = 10.0
     # Mean wind in W, m/s: horizontal (z = 0), |V| >= TURBULENCE_MIN_MEAN_WIND_M_S. It
     # carries the frozen turbulence past the helicopter (Taylor, V = |mean wind|). Default:
-    # a 3 m/s headwind for the helicopter at yaw 0 (it blows toward -x_W).
+    # a 3 m/s headwind for the helicopter at yaw 0 (it blows toward -x_W). |V| at most the
+    # airframe's speed limit (MAX_ADVANCE_RATIO: the hover models' airspeed; Scenario.validate).
     mean_wind_W_m_s: list[float] = field(default_factory=lambda: [-3.0, 0.0, 0.0])
     # The wind (mean and turbulence) is zero until start_s, then fades in over ramp_s with
     # a raised cosine, s.
@@ -799,7 +1021,9 @@ class TurbulenceConfig:
         if self.intensity not in TURBULENCE_W20_KT:
             fail(f"{path}.intensity", f"unknown intensity {self.intensity!r}; "
                  f"allowed: {', '.join(TURBULENCE_W20_KT)}")
-        check_positive(f"{path}.wind_speed_at_20ft_m_s", self.wind_speed_at_20ft_m_s, allow_zero=True)
+        check_at_most(f"{path}.wind_speed_at_20ft_m_s", self.wind_speed_at_20ft_m_s,
+                      TURBULENCE_W20_KT["severe"] * KNOT_M_S, allow_zero=True,
+                      why="m/s; MIL-F-8785C's low-altitude intensities end at severe, 45 kt")
         low, high = TURBULENCE_ALTITUDE_RANGE_M
         if not (math.isfinite(self.altitude_m) and low <= self.altitude_m <= high):
             fail(f"{path}.altitude_m", f"must be in [{low}, {high}] m (10-1000 ft, the low-altitude "
@@ -843,12 +1067,14 @@ class Scenario:
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     arm_swing: ArmSwingConfig = field(default_factory=ArmSwingConfig)
     turbulence: TurbulenceConfig = field(default_factory=TurbulenceConfig)
-    # Standard gravity, m/s² (ISO 80000-3).
+    # Standard gravity, m/s² (ISO 80000-3); 0 (free-fall and momentum studies) to
+    # MAX_GRAVITY_M_S2: no rotor here lifts its airframe at twice g0 (thrust-to-weight 1.58
+    # and 1.77 at g0, models/README.md §7.5).
     gravity_m_s2: float = 9.81
 
     def initial_arm_pose(self) -> list[float]:
-        """arm.q0_rad, or the airframe's standard pose (ARM_POSES) when it is empty, rad."""
-        if len(self.arm.q0_rad) != 0:
+        """arm.q0_rad, or the airframe's standard pose (ARM_POSES) when it is null, rad."""
+        if self.arm.q0_rad is not None:
             return [float(q) for q in self.arm.q0_rad]
         return list(ARM_POSES[self.airframe.name])
 
@@ -879,8 +1105,22 @@ class Scenario:
         if self.arm_swing.enabled and self.coupling != "none":
             fail(f"{at}arm_swing.enabled",
                  f"the swing drives the joint hold (coupling none), got coupling {self.coupling!r}")
-        check_positive(f"{at}gravity_m_s2", self.gravity_m_s2, allow_zero=True)
+        check_at_most(f"{at}gravity_m_s2", self.gravity_m_s2, MAX_GRAVITY_M_S2, allow_zero=True,
+                      why="m/s^2; the rotors' stall-limited thrust is 1.58 (main_tail) and 1.77 (flettner) times "
+                          "the take-off weight at g0: at 2 g0 neither hovers")
+        limit = self.speed_limit_m_s()
+        why = f"m/s; the hover models' airspeed, advance ratio {MAX_ADVANCE_RATIO:g} of this rotor's tip speed"
+        wind = self.turbulence.mean_wind_W_m_s
+        check_at_most(f"{at}turbulence.mean_wind_W_m_s", math.hypot(wind[0], wind[1]), limit, why=f"|V| in {why}")
+        check_at_most(f"{at}helicopter_control.integral_speed_limit_m_s",
+                      self.helicopter_control.integral_speed_limit_m_s, limit, why=why)
         return self
+
+    def speed_limit_m_s(self) -> float:
+        """The fastest flight (or wind) relative to the air the rotor models hold for:
+        MAX_ADVANCE_RATIO of the rotor's tip speed Ω R, m/s."""
+        blades = self.rotor.blades(self.airframe.name)
+        return MAX_ADVANCE_RATIO * blades.speed_rad_s * blades.radius_m
 
 
 def coupled(scenario: Scenario) -> Scenario:
@@ -897,6 +1137,24 @@ def coupled(scenario: Scenario) -> Scenario:
     return result.validate()
 
 
+def resolve_field_types(schema) -> None:
+    """Replaces the string annotations of ``schema``'s fields, and of the dataclasses
+    nested in it, by the types they name (in place, once per class).
+
+    A module with ``from __future__ import annotations`` (sensors/estimation.py) leaves
+    each ``Field.type`` a string; Drake's ``yaml_load_typed`` reads ``Field.type`` and
+    asserts (``AssertionError: <value>``) on a string, so such a section could not be loaded."""
+    if not dataclasses.is_dataclass(schema) or getattr(schema, "_field_types_resolved", None) is schema:
+        return
+    hints = typing.get_type_hints(schema)
+    for item in dataclasses.fields(schema):
+        item.type = hints[item.name]
+    schema._field_types_resolved = schema
+    for hint in hints.values():
+        for inner in (hint, *typing.get_args(hint)):
+            resolve_field_types(inner)
+
+
 def _check_keys(raw, schema, path: str) -> None:
     """Names the first unknown key or mistyped section of a raw YAML mapping."""
     if not isinstance(raw, dict):
@@ -907,31 +1165,39 @@ def _check_keys(raw, schema, path: str) -> None:
         where = f"{path}.{key}" if path else str(key)
         if key not in names:
             fail(where, f"unknown key; allowed: {', '.join(names)}")
-        hint = hints[key]
+        hint, nullable = hints[key], ""
+        if typing.get_origin(hint) is typing.Union and type(None) in typing.get_args(hint):
+            if value is None:
+                continue
+            hint, nullable = next(a for a in typing.get_args(hint) if a is not type(None)), " or null"
         if dataclasses.is_dataclass(hint):
             _check_keys(value, hint, where)
-        elif hint is float and (isinstance(value, bool) or not isinstance(value, (int, float))):
-            fail(where, f"expected a number, got {value!r}")
-        elif hint == typing.Optional[float] and value is not None and (
-                isinstance(value, bool) or not isinstance(value, (int, float))):
-            fail(where, f"expected a number or null, got {value!r}")
+        elif hint is float and not _is_number(value):
+            fail(where, f"expected a number{nullable}, got {value!r}")
         elif hint is int and (isinstance(value, bool) or not isinstance(value, int)):
-            fail(where, f"expected an integer, got {value!r}")
+            fail(where, f"expected an integer{nullable}, got {value!r}")
         elif hint is bool and not isinstance(value, bool):
-            fail(where, f"expected true or false, got {value!r}")
+            fail(where, f"expected true or false{nullable}, got {value!r}")
         elif hint is str and not isinstance(value, str):
-            fail(where, f"expected a string, got {value!r}")
+            fail(where, f"expected a string{nullable}, got {value!r}")
         elif typing.get_origin(hint) is list and dataclasses.is_dataclass(typing.get_args(hint)[0]):
             # A list of sections (a mission's faults): each item is checked as its own section.
             if not isinstance(value, list):
-                fail(where, f"expected a list, got {value!r}")
+                fail(where, f"expected a list{nullable}, got {value!r}")
             for i, item in enumerate(value):
                 _check_keys(item, typing.get_args(hint)[0], f"{where}[{i}]")
         elif typing.get_origin(hint) is list:
-            if not isinstance(value, list) or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
-            ):
-                fail(where, f"expected a list of numbers, got {value!r}")
+            item = typing.get_args(hint)[0]
+            ok = {str: lambda v: isinstance(v, str),
+                  int: lambda v: isinstance(v, int) and not isinstance(v, bool)}.get(item, _is_number)
+            if not isinstance(value, list) or not all(ok(v) for v in value):
+                kind = {str: "strings", int: "integers"}.get(item, "numbers")
+                fail(where, f"expected a list of {kind}{nullable}, got {value!r}")
+
+
+def _is_number(value) -> bool:
+    """A YAML number (int or float; NaN and inf are numbers here, validate() refuses them)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 # A configuration file larger than this is not one (a YAML overlay is a few kB), bytes.
@@ -994,6 +1260,7 @@ def load_scenario(*, filename: str | Path | None = None, data: str | None = None
         _check_keys(raw, schema, "")
     except ConfigError as error:
         raise ConfigError(f"{source}: {error}") from None
+    resolve_field_types(schema)
     scenario = yaml_load_typed(schema=schema, data=text, defaults=copy.deepcopy(defaults))
     try:
         return scenario.validate()
