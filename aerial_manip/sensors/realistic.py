@@ -14,7 +14,8 @@ continuous state (FACTS.md).
 
 **Timing.** With ``T = 1 / rate_hz`` the input is sampled at ``t_k = k T``. The
 latency is implemented exactly, not rounded: ``latency_s = n T + r``
-(``0 <= r < T``) keeps the last ``n + 1`` samples in a buffer, and the sample
+(``0 <= r < T``) keeps the last ``n + 1`` samples in a ring buffer (discrete state,
+written in place: a sample costs no shifting or copying), and the sample
 taken at ``t_k`` becomes the output at ``t_k + latency_s`` (a second periodic
 event at offset ``r`` when ``r > 0``; one event at ``t_k`` when the latency is a
 whole number of periods, within 1e-9 of a period). Outputs are held between
@@ -309,7 +310,7 @@ class _SampledSensor(LeafSystem):
 
     def __init__(self, *, rate_hz: float, latency_s: float, sample_size: int,
                  outputs: dict[str, int], noise_size: int, seed: int, stream: str,
-                 faults: tuple[FaultWindow, ...] = ()):
+                 faults: tuple[FaultWindow, ...] = (), memory_size: int = 0):
         LeafSystem.__init__(self)
         _check_seed("seed", seed)
         self._period_s = 1.0 / rate_hz
@@ -321,17 +322,25 @@ class _SampledSensor(LeafSystem):
         # Extra latency faults: whole periods (rounded up), the buffer that much deeper.
         self._latency_faults = [(w, math.ceil(w.magnitude / self._period_s - 1e-9)) for w in self._faults
                                 if w.kind == "latency"]
+        # The windows judged at the sample time (all but latency); none: the plain path.
+        self._sample_faults = tuple(w for w in self._faults if w.kind != "latency")
         depth = self._delay_samples + 1 + max([n for _, n in self._latency_faults], default=0)
         self._depth = depth
-        # Newest sample first: buffer[i] is the sample taken i periods before the latest,
-        # each [sample; its time].
-        self._buffer_index = self.DeclareDiscreteState(depth * (sample_size + 1))
-        self._count_index = self.DeclareDiscreteState(1)  # output updates so far
+        # One group for what the sensor keeps (one state access a sample): [output updates
+        # so far, the ring buffer's newest row, the conditioner's memory (memory_size),
+        # the ring buffer (depth rows of [sample; its time])]. Row ``(newest + i) % depth``
+        # is the sample taken i periods before the newest.
+        self._memory = slice(2, 2 + memory_size)
+        self._rows_start = 2 + memory_size
+        self._internal_index = self.DeclareDiscreteState(self._rows_start + depth * (sample_size + 1))
         self._output_indices = {}
         for name, size in {**outputs, "sample_time": 1}.items():
             index = self.DeclareDiscreteState(size)
             self._output_indices[name] = index
             self.DeclareStateOutputPort(name, index)
+        self._output_items = tuple((name, index) for name, index in self._output_indices.items()
+                                   if name != "sample_time")
+        self._sample_time_index = self._output_indices["sample_time"]
         self.DeclareInitializationDiscreteUpdateEvent(self._on_initialize)
         if self._output_offset_s == 0.0:
             self.DeclarePeriodicDiscreteUpdateEvent(self._period_s, 0.0, self._on_sample_and_output)
@@ -354,45 +363,68 @@ class _SampledSensor(LeafSystem):
     def _measure(self, context) -> np.ndarray:
         raise NotImplementedError
 
-    def _condition(self, sample: np.ndarray, state, *, first: bool) -> np.ndarray:
+    def _condition(self, sample: np.ndarray, memory: np.ndarray, *, first: bool) -> np.ndarray:
+        """The sample as buffered; ``memory`` (``memory_size``, a writable view of the
+        state) is the conditioner's own."""
         return sample
 
-    def _emit(self, delayed: np.ndarray, noise: np.ndarray, state) -> dict[str, np.ndarray]:
+    def _emit(self, delayed: np.ndarray, noise: np.ndarray, count: int, state) -> dict[str, np.ndarray]:
+        """The outputs from the delayed sample (a read-only view: do not write into it) and
+        the noise draw; ``count``: the output updates so far, this one included."""
         raise NotImplementedError
 
     # Events.
+    def _rows(self, internal: np.ndarray) -> np.ndarray:
+        return internal[self._rows_start:].reshape(self._depth, self._sample_size + 1)
+
     def _on_initialize(self, context, state):
-        sample = self._condition(self._measure(context), state, first=True)
-        entry = np.append(sample, context.get_time())
-        state.get_mutable_vector(self._buffer_index).SetFromVector(np.tile(entry, self._depth))
-        self._write_output(state, context.get_time())
+        internal = state.get_mutable_value(self._internal_index)
+        sample = self._condition(self._measure(context), internal[self._memory], first=True)
+        rows = self._rows(internal)
+        rows[:, :self._sample_size] = sample
+        rows[:, self._sample_size] = context.get_time()
+        internal[1] = 0.0
+        self._write_output(internal, state, context.get_time())
 
     def _on_sample(self, context, state):
-        self._push(context, state)
+        self._push(context, state.get_mutable_value(self._internal_index))
 
     def _on_output(self, context, state):
-        self._write_output(state, context.get_time())
+        self._write_output(state.get_mutable_value(self._internal_index), state, context.get_time())
 
     def _on_sample_and_output(self, context, state):
-        self._push(context, state)
-        self._write_output(state, context.get_time())
+        internal = state.get_mutable_value(self._internal_index)
+        t = self._push(context, internal)
+        self._write_output(internal, state, t)
 
-    def _push(self, context, state):
-        sample = self._condition(self._measure(context), state, first=False)
-        buffer = state.get_mutable_vector(self._buffer_index)
-        old = buffer.CopyToVector()
-        buffer.SetFromVector(np.concatenate([sample, [context.get_time()], old[:len(old) - self._sample_size - 1]]))
+    def _push(self, context, internal) -> float:
+        """The new sample into the ring buffer (no shifting); returns its time."""
+        sample = self._condition(self._measure(context), internal[self._memory], first=False)
+        newest = (int(internal[1]) - 1) % self._depth
+        internal[1] = newest
+        t = context.get_time()
+        row = internal[self._rows_start + newest * (self._sample_size + 1):]
+        row[:self._sample_size] = sample
+        row[self._sample_size] = t
+        return t
 
-    def _write_output(self, state, t: float):
-        count = state.get_mutable_vector(self._count_index)
-        k = int(count.GetAtIndex(0))
-        extra = max([n for w, n in self._latency_faults if w.active(t)], default=0)
-        n, size = self._delay_samples + extra, self._sample_size + 1
-        entry = state.get_vector(self._buffer_index).CopyToVector()[n * size:(n + 1) * size]
-        delayed, sample_time = entry[:-1], entry[-1]
-        active = [w for w in self._faults if w.kind != "latency" and w.active(sample_time)]
+    def _write_output(self, internal, state, t: float):
+        k = int(internal[0])
+        internal[0] = k + 1
+        n = self._delay_samples
+        if self._latency_faults:
+            n += max([extra for w, extra in self._latency_faults if w.active(t)], default=0)
+        size = self._sample_size + 1
+        start = self._rows_start + (int(internal[1]) + n) % self._depth * size
+        delayed, sample_time = internal[start:start + self._sample_size], float(internal[start + self._sample_size])
+        active = [w for w in self._sample_faults if w.active(sample_time)] if self._sample_faults else ()
+        if not active:  # the plain path: no fault on this sample
+            outputs = self._emit(delayed, self._noise(k), k + 1, state)
+            for name, index in self._output_items:
+                state.get_mutable_value(index)[:] = outputs[name]
+            state.get_mutable_value(self._sample_time_index)[0] = sample_time
+            return
         kinds = {w.kind for w in active}
-        count.SetAtIndex(0, k + 1)
         if "dropout" in kinds:  # no sample: everything held, the consumer sees no new sample_time
             return
         noise = self._noise(k)
@@ -400,12 +432,13 @@ class _SampledSensor(LeafSystem):
             if w.kind == "noise":
                 noise = noise * w.magnitude
         if "freeze" not in kinds:  # frozen: the old values, with a fresh sample_time
-            outputs = self._emit(delayed, noise, state)
+            outputs = self._emit(delayed, noise, k + 1, state)
             for w in active:
                 self._apply_fault(w, outputs, sample_time, state)
-            for name, value in outputs.items():
-                state.get_mutable_vector(self._output_indices[name]).SetFromVector(value)
-        state.get_mutable_vector(self._output_indices["sample_time"]).SetAtIndex(0, sample_time)
+            for name, index in self._output_items:
+                if name in outputs:
+                    state.get_mutable_value(index)[:] = outputs[name]
+        state.get_mutable_value(self._sample_time_index)[0] = sample_time
 
     def _apply_fault(self, window: FaultWindow, outputs: dict, sample_time: float, state) -> None:
         """A bias step, drift or clip on the primary channels (``_FAULT_CHANNELS``)."""
@@ -491,12 +524,11 @@ class ImuSensor(_SampledSensor):
         a_W = self._acceleration_port.Eval(context)[3:6]
         return np.concatenate([x[0:3], u, R_WH.T @ (a_W - self._g_W)])
 
-    def _emit(self, delayed, noise, state):
+    def _emit(self, delayed, noise, count, state):
         c = self._config
-        k = int(state.get_vector(self._count_index).GetAtIndex(0))
         return {"attitude": delayed[0:3] + c.angle_noise_std_rad * noise[0:3],
                 "body_rates": delayed[3:6] + self._gyro_bias + c.gyro_noise_std_rad_s * noise[3:6],
-                "specific_force": delayed[6:9] + self._accel_bias + c.accel_noise_std_m_s2 * self._accel_noise(k)}
+                "specific_force": delayed[6:9] + self._accel_bias + c.accel_noise_std_m_s2 * self._accel_noise(count)}
 
 
 class GpsSensor(_SampledSensor):
@@ -530,7 +562,7 @@ class GpsSensor(_SampledSensor):
         x = self._fuselage_state_port.Eval(context)
         return np.concatenate([x[3:6], x[9:12]])
 
-    def _emit(self, delayed, noise, state):
+    def _emit(self, delayed, noise, count, state):
         c = self._config
         return {"position": delayed[0:3] + c.position_noise_std_m * noise[0:3],
                 "velocity": delayed[3:6] + c.velocity_noise_std_m_s * noise[3:6]}
@@ -563,11 +595,11 @@ class RealisticForceTorqueSensor(_SampledSensor):
                  faults: tuple[FaultWindow, ...] = ()):
         config = copy.deepcopy(config) if config is not None else FtSensorConfig()
         config.validate("sensors.ft")
+        # The low-pass's output (6) is the conditioner's memory.
         super().__init__(rate_hz=config.rate_hz, latency_s=config.latency_s, sample_size=6,
-                         outputs={"wrench": 6}, noise_size=6, seed=seed, stream="ft", faults=faults)
+                         outputs={"wrench": 6}, noise_size=6, seed=seed, stream="ft", faults=faults, memory_size=6)
         self._config = config
         self._alpha = 1.0 - math.exp(-2.0 * math.pi * config.cutoff_hz / config.rate_hz)
-        self._filter_index = self.DeclareDiscreteState(6)
         self._bias = np.concatenate([_vector(config.torque_bias_N_m), _vector(config.force_bias_N)])
         self._std = np.array([config.torque_noise_std_N_m] * 3 + [config.force_noise_std_N] * 3)
         # True wrench [T_inter; F_inter] at m, in m (N m, N).
@@ -581,14 +613,12 @@ class RealisticForceTorqueSensor(_SampledSensor):
     def _measure(self, context):
         return self._wrench_port.Eval(context).copy()
 
-    def _condition(self, sample, state, *, first):
-        filtered = state.get_mutable_vector(self._filter_index)
-        previous = filtered.CopyToVector()
-        y = sample if first else previous + self._alpha * (sample - previous)
-        filtered.SetFromVector(y)
+    def _condition(self, sample, memory, *, first):
+        y = sample if first else memory + self._alpha * (sample - memory)
+        memory[:] = y
         return y
 
-    def _emit(self, delayed, noise, state):
+    def _emit(self, delayed, noise, count, state):
         return {"wrench": delayed + self._bias + self._std * noise}
 
 
@@ -628,7 +658,7 @@ class JointSensors(_SampledSensor):
     def _measure(self, context):
         return np.concatenate([self._arm_state_port.Eval(context), self._arm_torque_port.Eval(context)])
 
-    def _emit(self, delayed, noise, state):
+    def _emit(self, delayed, noise, count, state):
         y = delayed + self._std * noise
         return {"position": y[0:7], "velocity": y[7:14], "torque": y[14:21]}
 
@@ -713,13 +743,12 @@ class VisionTracker(_SampledSensor):
         return np.concatenate([self._point(R_WC, X_WC[3:6], self._p_WT_port.Eval(context), enabled),
                                self._point(R_WC, X_WC[3:6], self._p_WF_port.Eval(context), enabled)])
 
-    def _emit(self, delayed, noise, state):
+    def _emit(self, delayed, noise, count, state):
         c = self._config
-        k = int(state.get_vector(self._count_index).GetAtIndex(0))
         R = _rotation_from_vector(c.orientation_noise_std_rad * noise[0:3])
         outputs = {}
         for name, flag, values, point_noise in (("p_CT", "tracking", delayed[0:4], noise[3:6]),
-                                                ("p_CF", "fixing_tracking", delayed[4:8], self._fixing_noise(k))):
+                                                ("p_CF", "fixing_tracking", delayed[4:8], self._fixing_noise(count))):
             if values[3] > 0.5:
                 outputs[name] = R @ values[0:3] + c.position_noise_std_m * point_noise
                 outputs[flag] = np.array([1.0])
