@@ -13,11 +13,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 from ..config import check_positive, fail
-from ..frames import (FUSELAGE_STATE_SIZE, euler_rate_matrix, rotation_WH, rpy_from_rotation, skew, so3_exp,
-                      so3_log)
+from ..frames import FUSELAGE_STATE_SIZE, rotation_WH
+from . import nav_kernel
 from .realistic import GpsConfig, ImuConfig, VisionConfig, split_latency
 
 # Error state of the navigation filter: δp (W, m), δv (W, m/s), δθ (body frame H, rad),
@@ -154,21 +154,31 @@ class NavigationFilter(LeafSystem):
                      gps_velocity=3, gps_sample_time=1)
         self._in = {name: self.DeclareVectorInputPort(name, size) for name, size in ports.items()}
         # [initialised, last IMU time, last GPS time, entries in the history, fixes rejected
-        # in a row, last fix applied or rejected at (s)]; the last GPS values (6).
-        self._status_index = self.DeclareDiscreteState(6)
+        # in a row, last fix applied or rejected at (s), the history's newest row]; the last
+        # GPS values (6).
+        self._status_index = self.DeclareDiscreteState(7)
         self._last_gps_index = self.DeclareDiscreteState(6)
         self._gps_period_s = 1.0 / self._gps.rate_hz
-        # The history, newest first: entry i = [nominal (22), P (225), IMU sample (9)].
-        self._entry_size = N_NOMINAL + N_ERROR * N_ERROR + N_IMU
+        # The history, a ring: row (newest + i) % history is the entry i IMU samples before
+        # the newest, entry = [nominal (22), P (225), IMU sample (9)]. An update writes one
+        # row in place (nothing shifts).
+        self._entry_size = nav_kernel.ENTRY_SIZE
         self._history_index = self.DeclareDiscreteState(self._history * self._entry_size)
+        # What the update publishes as it is (no callback): P of the newest entry, its biases.
+        self._covariance_index = self.DeclareDiscreteState(N_ERROR * N_ERROR)
+        self._biases_index = self.DeclareDiscreteState(6)
+        # The filter's arithmetic, compiled (nav_kernel: the same numbers as NumPy's).
+        nav_kernel.warm_up()
+        self._bias_walks = (c.gyro_bias_walk_rad_s_sqrt_s ** 2, c.accel_bias_walk_m_s2_sqrt_s ** 2)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period_s, 0.0, self._on_update)
-        state = {self.all_state_ticket()}
+        status, history = self.discrete_state_ticket(self._status_index), self.discrete_state_ticket(self._history_index)
+        # The newest estimate predicted to the current time: it changes with time between
+        # the updates, so it is computed when read (a compiled kernel), not held.
         self.DeclareVectorOutputPort("fuselage_state", FUSELAGE_STATE_SIZE, self._calc_state,
-                                     prerequisites_of_calc=state | {self.time_ticket()})
-        self.DeclareVectorOutputPort("covariance", N_ERROR * N_ERROR, self._calc_covariance,
-                                     prerequisites_of_calc=state)
-        self.DeclareVectorOutputPort("biases", 6, self._calc_biases, prerequisites_of_calc=state)
-        self.DeclareVectorOutputPort("health", 3, self._calc_health, prerequisites_of_calc=state | {self.time_ticket()})
+                                     prerequisites_of_calc={status, history, self.time_ticket()})
+        self.DeclareStateOutputPort("covariance", self._covariance_index)
+        self.DeclareStateOutputPort("biases", self._biases_index)
+        self.DeclareVectorOutputPort("health", 3, self._calc_health, prerequisites_of_calc={status, self.time_ticket()})
 
     @property
     def config(self) -> NavigationFilterConfig:
@@ -176,9 +186,14 @@ class NavigationFilter(LeafSystem):
 
     # -- entries of the history ---------------------------------------------------------
     def _entries(self, state_or_context) -> np.ndarray:
-        vector = state_or_context.get_discrete_state(self._history_index) \
-            if hasattr(state_or_context, "get_discrete_state") else state_or_context.get_vector(self._history_index)
-        return np.asarray(vector.CopyToVector()).reshape(self._history, self._entry_size)
+        """The history as rows, newest first (a copy)."""
+        if hasattr(state_or_context, "get_discrete_state"):
+            status = state_or_context.get_discrete_state(self._status_index).get_value()
+            rows = state_or_context.get_discrete_state(self._history_index).get_value()
+        else:
+            status, rows = state_or_context.get_value(self._status_index), state_or_context.get_value(self._history_index)
+        rows = rows.reshape(self._history, self._entry_size)
+        return rows[(int(status[6]) + np.arange(self._history)) % self._history].copy()
 
     @staticmethod
     def _unpack(entry):
@@ -202,164 +217,128 @@ class NavigationFilter(LeafSystem):
         t = float(self._in["imu_sample_time"].Eval(context)[0])
         nominal = np.concatenate([[t], self._in["gps_position"].Eval(context), self._in["gps_velocity"].Eval(context),
                                   rotation_WH(imu[6:9]).ravel(), np.zeros(6)])
-        entries = np.tile(self._pack(nominal, self._P0, imu), (self._history, 1))
-        state.get_mutable_vector(self._history_index).SetFromVector(entries.ravel())
+        rows = state.get_mutable_value(self._history_index).reshape(self._history, self._entry_size)
+        rows[:] = self._pack(nominal, self._P0, imu)
         gps_time = float(self._in["gps_sample_time"].Eval(context)[0])
-        state.get_mutable_vector(self._status_index).SetFromVector([1.0, t, gps_time, 1.0, 0.0, gps_time])
-        state.get_mutable_vector(self._last_gps_index).SetFromVector(self._gps_sample(context))
+        state.get_mutable_value(self._status_index)[:] = [1.0, t, gps_time, 1.0, 0.0, gps_time, 0.0]
+        state.get_mutable_value(self._last_gps_index)[:] = self._gps_sample(context)
+        self._publish(state, rows[0])
 
     def _gps_sample(self, context) -> np.ndarray:
         return np.concatenate([self._in["gps_position"].Eval(context), self._in["gps_velocity"].Eval(context)])
 
+    def _publish(self, state, entry):
+        state.get_mutable_value(self._covariance_index)[:] = entry[N_NOMINAL:N_NOMINAL + N_ERROR * N_ERROR]
+        state.get_mutable_value(self._biases_index)[:] = entry[16:22]
+
     def _on_update(self, context, state):
-        status = state.get_vector(self._status_index).CopyToVector()
+        status = state.get_mutable_value(self._status_index)
         if status[0] < 0.5:
             self._initialize(context, state)
             return
-        entries = self._entries(state).copy()
+        rows = state.get_mutable_value(self._history_index).reshape(self._history, self._entry_size)
+        newest = int(status[6])
+        changed = False
         imu_time = float(self._in["imu_sample_time"].Eval(context)[0])
-        imu = self._imu_sample(context)
-        if imu_time > status[1] + 1e-9 and not np.array_equal(imu, self._unpack(entries[0])[2]):
-            nominal, P, previous = self._unpack(entries[0])
-            nominal, P = self.propagate(nominal, P, previous, imu, imu_time - nominal[0])
-            if self._config.attitude_measurement:
-                nominal, P = self.attitude_update(nominal, P, imu[6:9])
-            entries = np.vstack([self._pack(nominal, P, imu), entries[:-1]])
-            status[1] = imu_time
-            status[3] = min(status[3] + 1, self._history)
+        if imu_time > status[1] + 1e-9:  # a new sample time: read the sample
+            imu = self._imu_sample(context)
+            entry = rows[newest]
+            if not np.array_equal(imu, entry[N_NOMINAL + N_ERROR * N_ERROR:]):
+                newest = (newest - 1) % self._history  # the oldest row becomes the newest
+                self._step(entry, imu, imu_time - entry[0], rows[newest])
+                status[1], status[6] = imu_time, newest
+                status[3] = min(status[3] + 1, self._history)
+                changed = True
         gps_time = float(self._in["gps_sample_time"].Eval(context)[0])
-        gps = self._gps_sample(context)
-        last_gps = state.get_vector(self._last_gps_index).CopyToVector()
-        if gps_time > status[2] + 1e-9 and not np.array_equal(gps, last_gps):
-            entries, outcome = self._gps_update(entries, int(status[3]), gps_time, gps[0:3], gps[3:6])
-            status[2] = gps_time
-            if outcome is not None:  # applied or rejected (not dropped as too old)
-                status[4], status[5] = (status[4] + 1.0 if outcome == "rejected" else 0.0), gps_time
-            state.get_mutable_vector(self._last_gps_index).SetFromVector(gps)
-        state.get_mutable_vector(self._history_index).SetFromVector(entries.ravel())
-        state.get_mutable_vector(self._status_index).SetFromVector(status)
+        if gps_time > status[2] + 1e-9:
+            gps = self._gps_sample(context)
+            last_gps = state.get_mutable_value(self._last_gps_index)
+            if not np.array_equal(gps, last_gps):
+                outcome = self._gps_update(rows, newest, int(status[3]), gps_time, gps[0:3], gps[3:6])
+                status[2] = gps_time
+                if outcome is not None:  # applied or rejected (not dropped as too old)
+                    status[4], status[5] = (status[4] + 1.0 if outcome == "rejected" else 0.0), gps_time
+                    changed = changed or outcome == "applied"
+                last_gps[:] = gps
+        if changed:
+            self._publish(state, rows[newest])
 
-    def _gps_update(self, entries, filled: int, gps_time: float, position, velocity):
+    def _step(self, entry, imu, dt: float, out):
+        """The entry after ``entry`` (propagated with the new IMU sample over ``dt``, the
+        attitude measured), written into ``out``."""
+        nominal, P, previous = self._unpack(entry)
+        nominal, P = self.propagate(nominal, P, previous, imu, dt)
+        if self._config.attitude_measurement:
+            nominal, P = self.attitude_update(nominal, P, imu[6:9])
+        nav_kernel.pack(nominal, P, imu, out)
+
+    def _gps_update(self, rows, newest: int, filled: int, gps_time: float, position, velocity):
         """Applies a GPS fix at its sample time within the history and propagates the
-        entries after it again: (entries, "applied"); a fix that fails the gate:
-        (entries, "rejected"); one older than the history is dropped: (entries, None)."""
-        times = entries[:filled, 0]
-        matches = np.nonzero(np.abs(times - gps_time) < 1e-6)[0]
+        entries after it again: "applied"; a fix that fails the gate: "rejected"; one older
+        than the history is dropped: None. ``rows``: the history's ring (changed in place)."""
+        order = (newest + np.arange(filled)) % self._history  # newest first
+        matches = np.nonzero(np.abs(rows[order, 0] - gps_time) < 1e-6)[0]
         if matches.size == 0:
-            return entries, None
+            return None
         j = int(matches[0])
-        nominal, P, imu = self._unpack(entries[j])
+        nominal, P, imu = self._unpack(rows[order[j]])
         if self.gps_nis(nominal, P, position, velocity) > self._config.gps_gate_chi2:
-            return entries, "rejected"
+            return "rejected"
         nominal, P = self.gps_update(nominal, P, position, velocity)
-        entries[j] = self._pack(nominal, P, imu)
+        nav_kernel.pack(nominal, P, imu, rows[order[j]])
         for i in range(j - 1, -1, -1):  # newer entries, oldest first
-            _, _, imu_i = self._unpack(entries[i])
-            t_i = entries[i, 0]
-            nominal, P = self.propagate(nominal, P, imu, imu_i, t_i - nominal[0])
-            if self._config.attitude_measurement:
-                nominal, P = self.attitude_update(nominal, P, imu_i[6:9])
-            entries[i] = self._pack(nominal, P, imu_i)
-            imu = imu_i
-        return entries, "applied"
+            self._step(rows[order[i + 1]], rows[order[i], N_NOMINAL + N_ERROR * N_ERROR:].copy(),
+                       rows[order[i], 0] - rows[order[i + 1], 0], rows[order[i]])
+        return "applied"
 
-    # -- the filter's maths (pure functions of their arguments) ---------------------------
+    # -- the filter's maths (pure functions of their arguments; compiled in nav_kernel) ----
     def propagate(self, nominal, P, imu_previous, imu, dt: float):
         """(nominal, P) propagated over ``dt`` with the trapezoid of two IMU samples."""
-        nominal = nominal.copy()
-        if dt <= 0.0:
-            return nominal, P
-        p, v, R = nominal[1:4], nominal[4:7], nominal[7:16].reshape(3, 3)
-        b_g, b_a = nominal[16:19], nominal[19:22]
-        omega = 0.5 * (imu_previous[0:3] + imu[0:3]) - b_g
-        f = 0.5 * (imu_previous[3:6] + imu[3:6]) - b_a
-        R_half = R @ so3_exp(0.5 * dt * omega)
-        a = R_half @ f + self._g_W
-        nominal[0] += dt
-        nominal[1:4] = p + v * dt + 0.5 * a * dt * dt
-        nominal[4:7] = v + a * dt
-        nominal[7:16] = (R @ so3_exp(dt * omega)).ravel()
-        Phi = np.eye(N_ERROR)
-        Phi[_P, _V] = dt * np.eye(3)
-        Phi[_V, _TH] = -dt * R_half @ skew(f)
-        Phi[_V, _BA] = -dt * R_half
-        Phi[_TH, _TH] = so3_exp(-dt * omega)
-        Phi[_TH, _BG] = -dt * np.eye(3)
-        c = self._config
-        q = np.concatenate([np.zeros(3), np.full(3, self._q_f * dt * dt), np.full(3, self._q_g * dt * dt),
-                            np.full(3, c.gyro_bias_walk_rad_s_sqrt_s ** 2 * dt),
-                            np.full(3, c.accel_bias_walk_m_s2_sqrt_s ** 2 * dt)])
-        P = Phi @ P @ Phi.T + np.diag(q)
-        return nominal, 0.5 * (P + P.T)
-
-    @staticmethod
-    def _correct(nominal, P, H, residual, R_meas):
-        """Joseph-form update with the residual; the error injected into the nominal."""
-        S = H @ P @ H.T + R_meas
-        K = np.linalg.solve(S, H @ P).T  # P Hᵀ S⁻¹ (S symmetric)
-        dx = K @ residual
-        I_KH = np.eye(N_ERROR) - K @ H
-        P = I_KH @ P @ I_KH.T + K @ R_meas @ K.T
-        nominal = nominal.copy()
-        nominal[1:7] += dx[0:6]
-        nominal[7:16] = (nominal[7:16].reshape(3, 3) @ so3_exp(dx[_TH])).ravel()
-        nominal[16:22] += dx[9:15]
-        return nominal, 0.5 * (P + P.T)
-
-    @staticmethod
-    def _gps_model(nominal, position, velocity):
-        H = np.zeros((6, N_ERROR))
-        H[0:3, _P] = np.eye(3)
-        H[3:6, _V] = np.eye(3)
-        return H, np.concatenate([position - nominal[1:4], velocity - nominal[4:7]])
+        return nav_kernel.propagate(np.ascontiguousarray(nominal, float), np.ascontiguousarray(P, float),
+                                    np.ascontiguousarray(imu_previous, float), np.ascontiguousarray(imu, float),
+                                    float(dt), self._g_W, self._q_f, self._q_g, *self._bias_walks)
 
     def gps_update(self, nominal, P, position, velocity):
-        H, residual = self._gps_model(nominal, position, velocity)
-        return self._correct(nominal, P, H, residual, self._R_gps)
+        return nav_kernel.gps_update(np.ascontiguousarray(nominal, float), np.ascontiguousarray(P, float),
+                                     np.ascontiguousarray(position, float), np.ascontiguousarray(velocity, float),
+                                     self._R_gps)
 
     def gps_nis(self, nominal, P, position, velocity) -> float:
         """The fix's normalised innovation squared rᵀ (H P Hᵀ + R)⁻¹ r (χ²(6) when consistent)."""
-        H, residual = self._gps_model(nominal, position, velocity)
-        return float(residual @ np.linalg.solve(H @ P @ H.T + self._R_gps, residual))
+        return float(nav_kernel.gps_nis(np.ascontiguousarray(nominal, float), np.ascontiguousarray(P, float),
+                                        np.ascontiguousarray(position, float), np.ascontiguousarray(velocity, float),
+                                        self._R_gps))
 
     def attitude_update(self, nominal, P, rpy_measured):
-        R = nominal[7:16].reshape(3, 3)
-        residual = so3_log(R.T @ rotation_WH(rpy_measured))
-        E = euler_rate_matrix(rpy_measured)
-        H = np.zeros((3, N_ERROR))
-        H[:, _TH] = np.eye(3)
-        return self._correct(nominal, P, H, residual, self._sigma_attitude2 * E @ E.T)
+        nominal, rpy = np.ascontiguousarray(nominal, float), np.ascontiguousarray(rpy_measured, float)
+        M, cos_angle = nav_kernel.attitude_prepare(nominal, rpy)
+        # NumPy's arccos (a SIMD routine, not libm's): the residual's angle as so3_log takes it.
+        angle = float(np.arccos(np.float64(cos_angle)))
+        return nav_kernel.attitude_finish(nominal, np.ascontiguousarray(P, float), M, angle, rpy,
+                                          self._sigma_attitude2)
 
     # -- outputs ------------------------------------------------------------------------
     def estimate(self, context):
         """(nominal state, P, the newest IMU sample) in this system's ``context``."""
-        # The newest entry only (a view of the state; the history is ~40 entries).
-        return self._unpack(context.get_discrete_state(self._history_index).get_value()[:self._entry_size].copy())
+        newest = int(context.get_discrete_state(self._status_index).GetAtIndex(6))
+        start = newest * self._entry_size
+        return self._unpack(context.get_discrete_state(self._history_index).get_value()[
+            start:start + self._entry_size].copy())
 
     def initialised(self, context) -> bool:
         return bool(context.get_discrete_state(self._status_index).GetAtIndex(0) > 0.5)
 
     def _calc_state(self, context, output):
-        if not self.initialised(context):  # before the first update: the raw samples
+        status = context.get_discrete_state(self._status_index).get_value()
+        if status[0] < 0.5:  # before the first update: the raw samples
             rpy = self._in["imu_attitude"].Eval(context)
             output.SetFromVector(np.concatenate([rpy, self._in["gps_position"].Eval(context),
                                                  rotation_WH(rpy) @ self._in["imu_body_rates"].Eval(context),
                                                  self._in["gps_velocity"].Eval(context)]))
             return
-        nominal, _, imu = self.estimate(context)
-        omega, f = imu[0:3] - nominal[16:19], imu[3:6] - nominal[19:22]
-        R = nominal[7:16].reshape(3, 3)
-        dt = max(0.0, context.get_time() - nominal[0])
-        a = R @ f + self._g_W
-        R_now = R @ so3_exp(dt * omega)
-        output.SetFromVector(np.concatenate([rpy_from_rotation(R_now), nominal[1:4] + nominal[4:7] * dt
-                                             + 0.5 * a * dt * dt, R_now @ omega, nominal[4:7] + a * dt]))
-
-    def _calc_covariance(self, context, output):
-        output.SetFromVector(self.estimate(context)[1].ravel())
-
-    def _calc_biases(self, context, output):
-        output.SetFromVector(self.estimate(context)[0][16:22])
+        start = int(status[6]) * self._entry_size
+        entry = context.get_discrete_state(self._history_index).get_value()[start:start + self._entry_size]
+        nav_kernel.predict(entry, context.get_time(), self._g_W, output.get_mutable_value())
 
     def health(self, context) -> np.ndarray:
         """[IMU stale, GPS stale, GPS rejected] (0/1) in this system's ``context``."""

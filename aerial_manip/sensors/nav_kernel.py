@@ -1,0 +1,229 @@
+"""The navigation filter's arithmetic as compiled kernels on plain float arrays.
+
+Each kernel is the filter's NumPy code written again, operation for operation and in the
+same order (the same products through the same BLAS/LAPACK routines, ``@`` and
+``numpy.linalg.solve``; the same scalar expressions through libm), so that the compiled
+filter gives the numbers of the NumPy one bit for bit on the machine that runs it (checked
+against the logs of the NumPy filter: the default mission, a faulted mission and the
+estimator hovers of ``tests/test_estimation.py``). The one step that is not in a kernel
+is the ``arccos`` of the attitude residual: NumPy's ``arccos`` is a SIMD routine that
+differs from libm's in the last bit, so the filter calls NumPy's between
+``attitude_prepare`` and ``attitude_finish``.
+
+Layouts as ``estimation.py``: nominal [t, p (3), v (3), R_WH (9, row-major), b_g (3),
+b_a (3)]; the error state [δp, δv, δθ, δb_g, δb_a]; an entry of the history [nominal (22),
+P (225, row-major), IMU sample (9): body rates, specific force, rpy].
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+N_ERROR = 15
+N_NOMINAL = 22
+N_IMU = 9
+ENTRY_SIZE = N_NOMINAL + N_ERROR * N_ERROR + N_IMU
+_P_START = N_NOMINAL
+_IMU_START = N_NOMINAL + N_ERROR * N_ERROR
+
+
+@njit(cache=True)
+def so3_exp(x, y, z):
+    """exp([φ×]) of φ = (x, y, z), as ``frames.so3_exp``."""
+    angle2 = x * x + y * y + z * z
+    if angle2 < 1e-16:
+        a, b = 1.0, 0.5
+    else:
+        angle = math.sqrt(angle2)
+        a, b = math.sin(angle) / angle, (1.0 - math.cos(angle)) / angle2
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = 1.0 - b * (y * y + z * z), b * x * y - a * z, b * x * z + a * y
+    R[1, 0], R[1, 1], R[1, 2] = b * x * y + a * z, 1.0 - b * (x * x + z * z), b * y * z - a * x
+    R[2, 0], R[2, 1], R[2, 2] = b * x * z - a * y, b * y * z + a * x, 1.0 - b * (x * x + y * y)
+    return R
+
+
+@njit(cache=True)
+def rotation_rpy(r, p, y):
+    """R_WH = Rz(yaw) Ry(pitch) Rx(roll), as ``frames.rotation_WH`` for floats."""
+    sr, cr, sp, cp, sy, cy = math.sin(r), math.cos(r), math.sin(p), math.cos(p), math.sin(y), math.cos(y)
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
+    R[1, 0], R[1, 1], R[1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
+    R[2, 0], R[2, 1], R[2, 2] = -sp, cp * sr, cp * cr
+    return R
+
+
+@njit(cache=True)
+def _skew(a):
+    zero = 0.0 * a[0]
+    K = np.empty((3, 3))
+    K[0, 0], K[0, 1], K[0, 2] = zero, -a[2], a[1]
+    K[1, 0], K[1, 1], K[1, 2] = a[2], zero, -a[0]
+    K[2, 0], K[2, 1], K[2, 2] = -a[1], a[0], zero
+    return K
+
+
+@njit(cache=True)
+def propagate(nominal, P, imu_previous, imu, dt, g_W, q_f, q_g, q_bg, q_ba):
+    """(nominal, P) over ``dt`` with the trapezoid of two IMU samples (``q_bg``, ``q_ba``:
+    the squared bias walks), as ``NavigationFilter.propagate``."""
+    nominal = nominal.copy()
+    if dt <= 0.0:
+        return nominal, P.copy()
+    R = nominal[7:16].copy().reshape(3, 3)
+    omega = 0.5 * (imu_previous[0:3] + imu[0:3]) - nominal[16:19]
+    f = 0.5 * (imu_previous[3:6] + imu[3:6]) - nominal[19:22]
+    half = 0.5 * dt * omega
+    R_half = R @ so3_exp(half[0], half[1], half[2])
+    a = R_half @ f + g_W
+    p, v = nominal[1:4].copy(), nominal[4:7].copy()
+    nominal[0] += dt
+    nominal[1:4] = p + v * dt + 0.5 * a * dt * dt
+    nominal[4:7] = v + a * dt
+    full = dt * omega
+    nominal[7:16] = (R @ so3_exp(full[0], full[1], full[2])).ravel()
+    Phi = np.eye(N_ERROR)
+    Phi[0:3, 3:6] = dt * np.eye(3)
+    Phi[3:6, 6:9] = -dt * R_half @ _skew(f)
+    Phi[3:6, 12:15] = -dt * R_half
+    back = -dt * omega
+    Phi[6:9, 6:9] = so3_exp(back[0], back[1], back[2])
+    Phi[6:9, 9:12] = -dt * np.eye(3)
+    q = np.zeros(N_ERROR)
+    q[3:6] = q_f * dt * dt
+    q[6:9] = q_g * dt * dt
+    q[9:12] = q_bg * dt
+    q[12:15] = q_ba * dt
+    P = Phi @ P @ Phi.T + np.diag(q)
+    return nominal, 0.5 * (P + P.T)
+
+
+@njit(cache=True)
+def correct(nominal, P, H, residual, R_meas):
+    """The Joseph-form update, the error injected, as ``NavigationFilter._correct``."""
+    S = H @ P @ H.T + R_meas
+    # numba's solve returns Fortran order, NumPy's C order: the layouts of K (and so the
+    # BLAS routine behind K r) as NumPy's.
+    K = np.ascontiguousarray(np.linalg.solve(S, H @ P)).T
+    dx = K @ residual
+    I_KH = np.eye(N_ERROR) - K @ H
+    P = I_KH @ P @ I_KH.T + K @ R_meas @ K.T
+    nominal = nominal.copy()
+    nominal[1:7] += dx[0:6]
+    R = nominal[7:16].copy().reshape(3, 3)
+    nominal[7:16] = (R @ so3_exp(dx[6], dx[7], dx[8])).ravel()
+    nominal[16:22] += dx[9:15]
+    return nominal, 0.5 * (P + P.T)
+
+
+@njit(cache=True)
+def attitude_prepare(nominal, rpy):
+    """(M = Rᵀ R(rpy), the clipped cosine of its angle): what ``so3_log`` needs before its
+    arccos (which the caller takes with NumPy)."""
+    R = nominal[7:16].copy().reshape(3, 3)
+    M = R.T @ rotation_rpy(rpy[0], rpy[1], rpy[2])
+    cos_angle = 0.5 * (np.trace(M) - 1.0)
+    return M, min(1.0, max(-1.0, cos_angle))
+
+
+@njit(cache=True)
+def _so3_log(M, angle):
+    """``frames.so3_log`` of M given its angle."""
+    vee = 0.5 * np.array([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]])
+    if angle < 1e-6:
+        return vee
+    if np.pi - angle < 1e-6:  # near π: the axis from the symmetric part
+        axis = np.sqrt(np.maximum(np.diag(M) + 1.0, 0.0) / 2.0)
+        for i in range(3):
+            if np.sign(vee[i]) != 0:
+                axis[i] *= np.sign(vee[i])
+        return angle * axis / math.sqrt(np.dot(axis, axis))
+    return angle / np.sin(angle) * vee
+
+
+@njit(cache=True)
+def attitude_finish(nominal, P, M, angle, rpy, sigma2):
+    """The AHRS attitude update from ``attitude_prepare``'s M and the angle, as
+    ``NavigationFilter.attitude_update``."""
+    residual = _so3_log(M, angle)
+    sr, cr = np.sin(rpy[0]), np.cos(rpy[0])
+    sp, cp = np.sin(rpy[1]), np.cos(rpy[1])
+    E = np.empty((3, 3))
+    E[0, 0], E[0, 1], E[0, 2] = 1.0, 0.0, -sp
+    E[1, 0], E[1, 1], E[1, 2] = 0.0, cr, sr * cp
+    E[2, 0], E[2, 1], E[2, 2] = 0.0, -sr, cr * cp
+    H = np.zeros((3, N_ERROR))
+    H[:, 6:9] = np.eye(3)
+    return correct(nominal, P, H, residual, sigma2 * E @ E.T)
+
+
+@njit(cache=True)
+def gps_model(nominal, position, velocity):
+    H = np.zeros((6, N_ERROR))
+    H[0:3, 0:3] = np.eye(3)
+    H[3:6, 3:6] = np.eye(3)
+    residual = np.empty(6)
+    residual[0:3] = position - nominal[1:4]
+    residual[3:6] = velocity - nominal[4:7]
+    return H, residual
+
+
+@njit(cache=True)
+def gps_nis(nominal, P, position, velocity, R_gps):
+    """rᵀ (H P Hᵀ + R)⁻¹ r of a fix."""
+    H, residual = gps_model(nominal, position, velocity)
+    return np.dot(residual, np.linalg.solve(H @ P @ H.T + R_gps, residual))
+
+
+@njit(cache=True)
+def gps_update(nominal, P, position, velocity, R_gps):
+    H, residual = gps_model(nominal, position, velocity)
+    return correct(nominal, P, H, residual, R_gps)
+
+
+@njit(cache=True)
+def predict(entry, t, g_W, out):
+    """The fuselage state [rpy, p, R ω, v] of the newest entry predicted to ``t``, into
+    ``out`` (12), as ``NavigationFilter._calc_state``."""
+    omega = entry[_IMU_START:_IMU_START + 3] - entry[16:19]
+    f = entry[_IMU_START + 3:_IMU_START + 6] - entry[19:22]
+    R = entry[7:16].copy().reshape(3, 3)
+    dt = max(0.0, t - entry[0])
+    a = R @ f + g_W
+    step = dt * omega
+    R_now = R @ so3_exp(step[0], step[1], step[2])
+    out[0] = math.atan2(R_now[2, 1], R_now[2, 2])
+    out[1] = math.asin(min(1.0, max(-1.0, -R_now[2, 0])))
+    out[2] = math.atan2(R_now[1, 0], R_now[0, 0])
+    out[3:6] = entry[1:4] + entry[4:7] * dt + 0.5 * a * dt * dt
+    out[6:9] = R_now @ omega
+    out[9:12] = entry[4:7] + a * dt
+
+
+@njit(cache=True)
+def pack(nominal, P, imu, out):
+    """An entry [nominal, P, imu] into ``out``."""
+    out[0:N_NOMINAL] = nominal
+    out[_P_START:_IMU_START] = P.ravel()
+    out[_IMU_START:] = imu
+
+
+def warm_up() -> None:
+    """Compiles (or loads from numba's cache) the kernels for the filter's argument types."""
+    entry = np.zeros(ENTRY_SIZE)
+    entry[7:16] = np.eye(3).ravel()
+    nominal, P, imu, g = entry[:N_NOMINAL].copy(), np.eye(N_ERROR), np.zeros(N_IMU), np.array([0.0, 0.0, -9.81])
+    nominal, P = propagate(nominal, P, imu, imu, 0.005, g, 1.0, 1.0, 1.0, 1.0)
+    M, cos_angle = attitude_prepare(nominal, imu[6:9])
+    nominal, P = attitude_finish(nominal, P, M, float(np.arccos(cos_angle)), imu[6:9], 1.0)
+    R_gps = np.eye(6)
+    gps_nis(nominal, P, nominal[1:4], nominal[4:7], R_gps)
+    gps_update(nominal, P, nominal[1:4], nominal[4:7], R_gps)
+    pack(nominal, P, imu, entry)
+    predict(entry, 0.01, g, np.zeros(12))
+    entry.flags.writeable = False  # the context's state, as the output reads it
+    predict(entry, 0.01, g, np.zeros(12))
