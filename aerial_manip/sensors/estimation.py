@@ -458,6 +458,7 @@ class TargetTracker(LeafSystem):
         # Poses of H, newest first: [t, R_WH (9), d_W (3)], d_W the integral of v̂_WH (a
         # displacement of H relative to an arbitrary origin, free of the GPS position).
         self._poses_index = self.DeclareDiscreteState(self._history * 13)
+        nav_kernel.warm_up()  # the carry is compiled
         self.DeclarePeriodicDiscreteUpdateEvent(self._period_s, 0.0, self._on_update)
         state = {self.all_state_ticket()}
         for i, (_, _, p_name, v_name, valid_name) in enumerate(_TRACKED_POINTS):
@@ -500,18 +501,19 @@ class TargetTracker(LeafSystem):
             np.eye(3) - np.outer(direction, direction))
 
     def _on_update(self, context, state):
-        status = state.get_vector(self._status_index).CopyToVector()
-        v = state.get_vector(self._filter_index).CopyToVector()
+        status = state.get_mutable_value(self._status_index)
+        v = state.get_mutable_value(self._filter_index)
         x, P = v[:_N_TRACKER], v[_N_TRACKER:].reshape(_N_TRACKER, _N_TRACKER)
         s = self._in["fuselage_state"].Eval(context)
         t, R_WH = context.get_time(), rotation_WH(s[0:3])
-        poses = state.get_vector(self._poses_index).CopyToVector().reshape(self._history, 13)
+        poses = state.get_mutable_value(self._poses_index).reshape(self._history, 13)
         if status[1] < 0.5:  # the first update: no previous pose
             poses[:] = np.concatenate([[t], R_WH.ravel(), np.zeros(3)])
             status[1] = 1.0
-        previous_R, previous_d, dt = poses[0, 1:10].reshape(3, 3), poses[0, 10:13], t - poses[0, 0]
+        previous_R, previous_d, dt = poses[0, 1:10].reshape(3, 3).copy(), poses[0, 10:13].copy(), t - poses[0, 0]
         d_W = previous_d + s[9:12] * dt
-        poses = np.vstack([np.concatenate([[t], R_WH.ravel(), d_W]), poses[:-1]])
+        poses[1:] = poses[:-1]  # newest first (NumPy buffers the overlap)
+        poses[0, 0], poses[0, 1:10], poses[0, 10:13] = t, R_WH.ravel(), d_W
         x, P = self._carry(x, P, status, R_WH, previous_R, s[9:12], dt)
         frame_time = float(self._in["vision_sample_time"].Eval(context)[0])
         if frame_time > status[0] + 1e-9:
@@ -519,27 +521,17 @@ class TargetTracker(LeafSystem):
             for i, (p_input, flag, *_) in enumerate(_TRACKED_POINTS):
                 if self._in[flag].Eval(context)[0] > 0.5:
                     x, P = self._fuse(i, x, P, status, poses, frame_time, self._in[p_input].Eval(context), R_WH, d_W, t)
-        state.get_mutable_vector(self._filter_index).SetFromVector(np.r_[x, P.ravel()])
-        state.get_mutable_vector(self._poses_index).SetFromVector(poses.ravel())
-        state.get_mutable_vector(self._status_index).SetFromVector(status)
+        v[:_N_TRACKER] = x
+        v[_N_TRACKER:] = P.ravel()
 
     def _carry(self, x, P, status, R_WH, previous_R, v_W, dt):
-        """The points carried from the previous pose of H to the current one."""
+        """The points carried from the previous pose of H to the current one (compiled:
+        ``nav_kernel.tracker_carry``)."""
         c = self._config
-        F = np.eye(_N_TRACKER)
-        q = np.zeros(_N_TRACKER)
-        R_rel = R_WH.T @ previous_R
-        x = x.copy()
-        for i in range(len(_TRACKED_POINTS)):
-            block = slice(3 * i, 3 * i + 3)
-            if status[2 + 2 * i] > 0.5:
-                x[block] = R_rel @ x[block] - R_WH.T @ (v_W - x[-3:]) * dt
-                F[block, block] = R_rel
-                F[block, -3:] = R_WH.T * dt
-                q[block] = c.target_walk_m_sqrt_s ** 2 * dt
-        q[-3:] = c.velocity_error_walk_m_s_sqrt_s ** 2 * dt
-        P = F @ P @ F.T + np.diag(q)
-        return x, 0.5 * (P + P.T)
+        return nav_kernel.tracker_carry(np.ascontiguousarray(x, float), np.ascontiguousarray(P, float),
+                                        float(status[2]), float(status[4]), R_WH, np.ascontiguousarray(previous_R),
+                                        np.ascontiguousarray(v_W, float), float(dt), c.target_walk_m_sqrt_s ** 2,
+                                        c.velocity_error_walk_m_s_sqrt_s ** 2)
 
     def _fuse(self, i, x, P, status, poses, frame_time, p_C, R_WH, d_W, t):
         """The frame of point ``i`` seen at ``frame_time`` carried to now and fused (or,

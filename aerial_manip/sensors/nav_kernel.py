@@ -1,4 +1,5 @@
-"""The navigation filter's arithmetic as compiled kernels on plain float arrays.
+"""The estimators' arithmetic as compiled kernels on plain float arrays: the navigation
+filter's, and the target tracker's carry between frames.
 
 Each kernel is the filter's NumPy code written again, operation for operation and in the
 same order (the same products through the same BLAS/LAPACK routines, ``@`` and
@@ -212,6 +213,27 @@ def pack(nominal, P, imu, out):
     out[_IMU_START:] = imu
 
 
+@njit(cache=True)
+def tracker_carry(x, P, carried_0, carried_1, R_WH, previous_R, v_W, dt, q_target, q_velocity):
+    """The target tracker's points carried from the previous pose of H to the current one
+    (``carried_i``: point i is in the filter; ``q_*``: the squared walks), as
+    ``TargetTracker._carry``."""
+    n = x.size
+    F = np.eye(n)
+    q = np.zeros(n)
+    R_rel = R_WH.T @ previous_R
+    x = x.copy()
+    for i in range(2):
+        if (carried_0 if i == 0 else carried_1) > 0.5:
+            x[3 * i:3 * i + 3] = R_rel @ x[3 * i:3 * i + 3].copy() - R_WH.T @ (v_W - x[n - 3:]) * dt
+            F[3 * i:3 * i + 3, 3 * i:3 * i + 3] = R_rel
+            F[3 * i:3 * i + 3, n - 3:] = R_WH.T * dt
+            q[3 * i:3 * i + 3] = q_target * dt
+    q[n - 3:] = q_velocity * dt
+    P = F @ P @ F.T + np.diag(q)
+    return x, 0.5 * (P + P.T)
+
+
 def warm_up() -> None:
     """Compiles (or loads from numba's cache) the kernels for the filter's argument types."""
     entry = np.zeros(ENTRY_SIZE)
@@ -225,5 +247,7 @@ def warm_up() -> None:
     gps_update(nominal, P, nominal[1:4], nominal[4:7], R_gps)
     pack(nominal, P, imu, entry)
     predict(entry, 0.01, g, np.zeros(12))
+    x9, R = np.zeros(9), np.eye(3)
+    tracker_carry(x9, np.eye(9), 1.0, 1.0, R, R, x9[0:3].copy(), 0.005, 1.0, 1.0)
     entry.flags.writeable = False  # the context's state, as the output reads it
     predict(entry, 0.01, g, np.zeros(12))
