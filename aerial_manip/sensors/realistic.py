@@ -53,6 +53,7 @@ from pydrake.systems.framework import LeafSystem
 
 from ..config import check_finite_vector, check_positive, fail
 from ..faults import FaultWindow
+from . import sensor_kernel
 from ..frames import ARM_STATE_SIZE, FUSELAGE_STATE_SIZE, NUM_ARM_JOINTS, body_rates, rotation_WH, rpy_from_rotation
 
 __all__ = [
@@ -341,6 +342,14 @@ class _SampledSensor(LeafSystem):
         self._output_items = tuple((name, index) for name, index in self._output_indices.items()
                                    if name != "sample_time")
         self._sample_time_index = self._output_indices["sample_time"]
+        # The compiled plain path (sensor_kernel.sample_plain), for a sensor with no faults
+        # and one event a sample: the subclass sets ``(bias, has_bias, std)`` over the
+        # sample's entries (``outputs = (delayed + bias) + std · noise``, the order of its
+        # ``_emit``) and may set the low-pass gain ``_plain_alpha``.
+        self._plain = None
+        self._plain_alpha = -1.0
+        self._plain_outputs = tuple(self._output_indices.values())  # sample_time last
+        self._no_noise = np.zeros(0)
         self.DeclareInitializationDiscreteUpdateEvent(self._on_initialize)
         if self._output_offset_s == 0.0:
             self.DeclarePeriodicDiscreteUpdateEvent(self._period_s, 0.0, self._on_sample_and_output)
@@ -394,8 +403,28 @@ class _SampledSensor(LeafSystem):
 
     def _on_sample_and_output(self, context, state):
         internal = state.get_mutable_value(self._internal_index)
+        if self._plain is not None and not self._faults:
+            k = int(internal[0])
+            bias, has_bias, std = self._plain
+            sensor_kernel.sample_plain(internal, self._rows_start, self._depth, self._delay_samples,
+                                       self._plain_measure(context), context.get_time(), self._plain_alpha, bias,
+                                       has_bias, std, self._noise(k), self._second_noise(k + 1),
+                                       tuple([state.get_mutable_value(i) for i in self._plain_outputs]))
+            return
         t = self._push(context, internal)
         self._write_output(internal, state, t)
+
+    def _plain_measure(self, context) -> np.ndarray:
+        return self._measure(context)
+
+    def _second_noise(self, count: int) -> np.ndarray:
+        """The noise of the sample's entries beyond the main stream's (none by default)."""
+        return self._no_noise
+
+    def _set_plain(self, bias, has_bias, std):
+        self._plain = (np.ascontiguousarray(bias, float), np.ascontiguousarray(has_bias, np.bool_),
+                       np.ascontiguousarray(std, float))
+        sensor_kernel.warm_up()
 
     def _push(self, context, internal) -> float:
         """The new sample into the ring buffer (no shifting); returns its time."""
@@ -503,6 +532,9 @@ class ImuSensor(_SampledSensor):
         # Its own stream, so that the attitude and gyro noise do not depend on it.
         self._accel_noise = _GaussianStream(seed, "imu.accel", 3)
         self._g_W = np.array([0.0, 0.0, -float(gravity_m_s2)])
+        self._set_plain(np.r_[np.zeros(3), self._gyro_bias, self._accel_bias], np.repeat([False, True, True], 3),
+                        np.repeat([config.angle_noise_std_rad, config.gyro_noise_std_rad_s,
+                                   config.accel_noise_std_m_s2], 3))
         # [rpy, p_WH, w_WH_W, v_WH_W] (rad, m, rad/s, m/s).
         self._fuselage_state_port = self.DeclareVectorInputPort("fuselage_state", FUSELAGE_STATE_SIZE)
         # [α_WH_W (rad/s²); a_WHo_W (m/s²)].
@@ -523,6 +555,13 @@ class ImuSensor(_SampledSensor):
         R_WH, u = body_rates(x)
         a_W = self._acceleration_port.Eval(context)[3:6]
         return np.concatenate([x[0:3], u, R_WH.T @ (a_W - self._g_W)])
+
+    def _plain_measure(self, context):
+        return sensor_kernel.imu_sample(self._fuselage_state_port.Eval(context), self._acceleration_port.Eval(context),
+                                        self._g_W)
+
+    def _second_noise(self, count):
+        return self._accel_noise(count)
 
     def _emit(self, delayed, noise, count, state):
         c = self._config
@@ -602,6 +641,8 @@ class RealisticForceTorqueSensor(_SampledSensor):
         self._alpha = 1.0 - math.exp(-2.0 * math.pi * config.cutoff_hz / config.rate_hz)
         self._bias = np.concatenate([_vector(config.torque_bias_N_m), _vector(config.force_bias_N)])
         self._std = np.array([config.torque_noise_std_N_m] * 3 + [config.force_noise_std_N] * 3)
+        self._set_plain(self._bias, np.ones(6, bool), self._std)
+        self._plain_alpha = self._alpha
         # True wrench [T_inter; F_inter] at m, in m (N m, N).
         self._wrench_port = self.DeclareVectorInputPort("wrench", 6)
 
@@ -612,6 +653,9 @@ class RealisticForceTorqueSensor(_SampledSensor):
 
     def _measure(self, context):
         return self._wrench_port.Eval(context).copy()
+
+    def _plain_measure(self, context):
+        return self._wrench_port.Eval(context)
 
     def _condition(self, sample, memory, *, first):
         y = sample if first else memory + self._alpha * (sample - memory)
@@ -650,6 +694,7 @@ class JointSensors(_SampledSensor):
         self._config = config
         self._std = np.repeat([config.position_noise_std_rad, config.velocity_noise_std_rad_s,
                                config.torque_noise_std_N_m], NUM_ARM_JOINTS)
+        self._set_plain(np.zeros(3 * NUM_ARM_JOINTS), np.zeros(3 * NUM_ARM_JOINTS, bool), self._std)
         # [q (rad), v (rad/s)] of the arm's 7 joints, as the plant's arm state output.
         self._arm_state_port = self.DeclareVectorInputPort("arm_state", ARM_STATE_SIZE)
         # Joint torques applied to the arm, N m.
