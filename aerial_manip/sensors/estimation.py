@@ -266,10 +266,14 @@ class NavigationFilter(LeafSystem):
     def _step(self, entry, imu, dt: float, out):
         """The entry after ``entry`` (propagated with the new IMU sample over ``dt``, the
         attitude measured), written into ``out``."""
+        if self._config.attitude_measurement:  # propagate and attitude_update, two kernel calls
+            nominal, P, M, cos_angle = nav_kernel.step_prepare(entry, imu, dt, self._g_W, self._q_f, self._q_g,
+                                                               *self._bias_walks)
+            nav_kernel.step_finish(nominal, P, M, float(np.arccos(np.float64(cos_angle))), imu,
+                                   self._sigma_attitude2, out)
+            return
         nominal, P, previous = self._unpack(entry)
         nominal, P = self.propagate(nominal, P, previous, imu, dt)
-        if self._config.attitude_measurement:
-            nominal, P = self.attitude_update(nominal, P, imu[6:9])
         nav_kernel.pack(nominal, P, imu, out)
 
     def _gps_update(self, rows, newest: int, filled: int, gps_time: float, position, velocity):
@@ -329,7 +333,8 @@ class NavigationFilter(LeafSystem):
         return bool(context.get_discrete_state(self._status_index).GetAtIndex(0) > 0.5)
 
     def _calc_state(self, context, output):
-        status = context.get_discrete_state(self._status_index).get_value()
+        values = context.get_discrete_state()
+        status = values.get_value(self._status_index)
         if status[0] < 0.5:  # before the first update: the raw samples
             rpy = self._in["imu_attitude"].Eval(context)
             output.SetFromVector(np.concatenate([rpy, self._in["gps_position"].Eval(context),
@@ -337,7 +342,7 @@ class NavigationFilter(LeafSystem):
                                                  self._in["gps_velocity"].Eval(context)]))
             return
         start = int(status[6]) * self._entry_size
-        entry = context.get_discrete_state(self._history_index).get_value()[start:start + self._entry_size]
+        entry = values.get_value(self._history_index)[start:start + self._entry_size]
         nav_kernel.predict(entry, context.get_time(), self._g_W, output.get_mutable_value())
 
     def health(self, context) -> np.ndarray:

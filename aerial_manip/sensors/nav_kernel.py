@@ -206,6 +206,24 @@ def predict(entry, t, g_W, out):
 
 
 @njit(cache=True)
+def step_prepare(entry, imu, dt, g_W, q_f, q_g, q_bg, q_ba):
+    """The newest entry propagated with the new IMU sample over ``dt``, and
+    ``attitude_prepare`` of it: (nominal, P, M, cos_angle)."""
+    P = entry[_P_START:_IMU_START].copy().reshape(N_ERROR, N_ERROR)
+    nominal, P = propagate(entry[0:N_NOMINAL].copy(), P, entry[_IMU_START:].copy(), imu, dt, g_W, q_f, q_g, q_bg,
+                           q_ba)
+    M, cos_angle = attitude_prepare(nominal, imu[6:9].copy())
+    return nominal, P, M, cos_angle
+
+
+@njit(cache=True)
+def step_finish(nominal, P, M, angle, imu, sigma2, out):
+    """``attitude_finish`` with the IMU sample's rpy, the entry [nominal, P, imu] into ``out``."""
+    nominal, P = attitude_finish(nominal, P, M, angle, imu[6:9].copy(), sigma2)
+    pack(nominal, P, imu, out)
+
+
+@njit(cache=True)
 def pack(nominal, P, imu, out):
     """An entry [nominal, P, imu] into ``out``."""
     out[0:N_NOMINAL] = nominal
@@ -246,6 +264,9 @@ def warm_up() -> None:
     gps_nis(nominal, P, nominal[1:4], nominal[4:7], R_gps)
     gps_update(nominal, P, nominal[1:4], nominal[4:7], R_gps)
     pack(nominal, P, imu, entry)
+    nominal, P, M, cos_angle = step_prepare(entry, imu, 0.005, g, 1.0, 1.0, 1.0, 1.0)
+    step_finish(nominal, P, M, float(np.arccos(cos_angle)), imu, 1.0, entry)
+    step_prepare(entry, imu, np.float64(0.005), g, 1.0, 1.0, 1.0, 1.0)
     predict(entry, 0.01, g, np.zeros(12))
     x9, R = np.zeros(9), np.eye(3)
     tracker_carry(x9, np.eye(9), 1.0, 1.0, R, R, x9[0:3].copy(), 0.005, 1.0, 1.0)
