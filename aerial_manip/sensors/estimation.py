@@ -16,7 +16,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from ..config import check_positive, fail
-from ..frames import FUSELAGE_STATE_SIZE, rotation_WH
+from ..frames import FUSELAGE_STATE_SIZE, cross3, rotation_WH
 from . import nav_kernel
 from .realistic import GpsConfig, ImuConfig, VisionConfig, split_latency
 
@@ -480,19 +480,21 @@ class TargetTracker(LeafSystem):
         return v[:_N_TRACKER], v[_N_TRACKER:].reshape(_N_TRACKER, _N_TRACKER)
 
     def _position_calc(self, i):
-        return lambda context, output: output.SetFromVector(self._filter(context)[0][3 * i:3 * i + 3])
+        return lambda context, output: output.SetFromVector(
+            context.get_discrete_state(self._filter_index).get_value()[3 * i:3 * i + 3])
 
     def _velocity_calc(self, i):
         def calc(context, output):
-            x = self._filter(context)[0]
+            x = context.get_discrete_state(self._filter_index).get_value()[:_N_TRACKER]
             s = self._in["fuselage_state"].Eval(context)
             R_WH = rotation_WH(s[0:3])
-            output.SetFromVector(-R_WH.T @ (s[9:12] - x[-3:]) - np.cross(R_WH.T @ s[6:9], x[3 * i:3 * i + 3]))
+            # cross3: numpy.cross's arithmetic (two products, one difference) without its overhead
+            output.SetFromVector(-R_WH.T @ (s[9:12] - x[-3:]) - cross3(R_WH.T @ s[6:9], x[3 * i:3 * i + 3]))
         return calc
 
     def _valid_calc(self, i):
         def calc(context, output):
-            status = context.get_discrete_state(self._status_index).CopyToVector()
+            status = context.get_discrete_state(self._status_index).get_value()
             initialised, fused_time = status[2 + 2 * i] > 0.5, status[3 + 2 * i]
             fresh = initialised and context.get_time() - fused_time <= self._config.max_age_s
             output.SetFromVector([1.0 if fresh else 0.0])
