@@ -48,8 +48,7 @@ def ForceTorqueSensor_(T):
 
         def _calc_wrench(self, context, output):
             # The plant gives F_CJc_Jc on the child (arm base); the fuselage feels the opposite.
-            # EvalAbstract(...).get_value() converts the list for Python in half the time of Eval.
-            F_arm_base = self._reaction_forces_port.EvalAbstract(context).get_value()[self._weld_joint_index]
+            F_arm_base = self._reaction_forces_port.Eval(context)[self._weld_joint_index]
             output.SetFromVector(-F_arm_base.get_coeffs())
 
     return Impl
