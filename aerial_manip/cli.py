@@ -6,22 +6,18 @@ import argparse
 import contextlib
 import math
 import signal
-import socket
 import sys
 import threading
 import time
 from pathlib import Path
 
+from .analysis.parallel import SCHEDULER_TIMEOUT_S
 from .config import (AIRFRAMES, COUPLINGS, DECOUPLING_ROTOR_MODELS, DECOUPLINGS, ROTOR_MODELS, TURBULENCE_W20_KT,
                      YAW_AXIS_COUPLINGS, ConfigError)
 from .results import folder_files, prepare_out_dir, write_manifest, write_text_atomic
 
 # --turbulence: off, or the intensity of an enabled turbulence section.
 TURBULENCE_CHOICES = ("off", *TURBULENCE_W20_KT)
-# --scheduler: how long a Dask scheduler has to answer, s.
-SCHEDULER_TIMEOUT_S = 3.0
-# Dask's default scheduler port, when --scheduler gives none.
-DASK_DEFAULT_PORT = 8786
 # --models of analyze energy (planar.PLANAR_DYNAMICS; a test checks they agree).
 PLANAR_MODELS = ("paper", "exact")
 # --variants / --cases of analyze robustness (analysis.robustness.VARIANTS, CASES; a test checks).
@@ -205,86 +201,17 @@ def _cmd_hover(args: argparse.Namespace) -> int:
     return 0
 
 
-def _scheduler_client(address: str):
-    """A dask.distributed Client of the scheduler at ``address``; ConfigError naming
-    --scheduler when nothing answers within SCHEDULER_TIMEOUT_S (a plain TCP connect
-    first: a closed port fails at once, without Dask's retries)."""
-    failure = f"--scheduler: no Dask scheduler answered at {address} within {SCHEDULER_TIMEOUT_S:g} s"
-    scheme, _, rest = address.rpartition("://")
-    if scheme in ("", "tcp", "tls"):
-        host, colon, port = rest.rpartition(":")
-        if not colon or "]" in port:  # no port (or an IPv6 address without one)
-            host, port = rest, str(DASK_DEFAULT_PORT)
-        if not host or not port.isdigit():
-            raise ConfigError(f"--scheduler: expected [tcp://]HOST[:PORT], got {address!r}")
-        try:
-            socket.create_connection((host.strip("[]"), int(port)), timeout=SCHEDULER_TIMEOUT_S).close()
-        except OSError as error:
-            raise ConfigError(f"{failure} ({error.strerror or error})") from None
-    try:
-        from distributed import Client
-    except ImportError:
-        raise ConfigError("--scheduler: needs dask.distributed (pip install 'aerial-manip[dask]')") from None
-    # Dask's timeout covers the connect, not the handshake: a server that accepts and then
-    # says nothing would hang the Client for good. So it is made in a daemon thread and
-    # abandoned (closed if it ever comes) after the timeout.
-    box, abandoned = {}, threading.Event()
-
-    def connect():
-        try:
-            client = Client(address, timeout=f"{SCHEDULER_TIMEOUT_S}s")
-        except Exception as error:  # noqa: BLE001 (reported by the caller)
-            box["error"] = error
-            return
-        if abandoned.is_set():
-            client.close()
-        box["client"] = client
-
-    thread = threading.Thread(target=connect, name="scheduler-connect", daemon=True)
-    thread.start()
-    thread.join(SCHEDULER_TIMEOUT_S + 1.0)  # s: Dask's own connect timeout, then a margin
-    if thread.is_alive():
-        abandoned.set()
-        raise ConfigError(f"{failure} (it accepts connections but does not answer as a Dask scheduler)")
-    error = box.get("error")
-    if isinstance(error, (OSError, ValueError)):  # TimeoutError is an OSError; ValueError: a bad address
-        raise ConfigError(f"{failure} ({str(error).splitlines()[0] if str(error) else type(error).__name__})")
-    if error is not None:
-        raise error
-    return box["client"]
-
-
-class _executor_scope:
+def _executor_scope(args):
     """``with _executor_scope(args) as executor``: a Dask cluster's executor
-    (``--scheduler``), a process pool (``--workers`` > 1) or None; shut down afterwards.
-    After an interruption (``args.stop()``) a pool's busy workers are ended, not awaited."""
-
-    def __init__(self, args):
-        self._args, self._client, self._executor = args, None, None
-        workers, scheduler = getattr(args, "workers", 1), getattr(args, "scheduler", None)
-        if scheduler and workers > 1:
-            raise ConfigError("--workers: runs on this machine; --scheduler runs on a cluster: give one of them")
-        if scheduler:
-            self._client = _scheduler_client(scheduler)
-            self._executor = self._client.get_executor()
-        elif workers > 1:
-            from .analysis.parallel import make_executor
-            self._executor = make_executor("process", max_workers=workers)
-
-    def __enter__(self):
-        return self._executor
-
-    def __exit__(self, *exc):
-        stopped = exc[0] is not None or bool(getattr(self._args, "stop", lambda: None)())
-        if stopped and hasattr(self._executor, "_processes"):
-            # A ProcessPoolExecutor: end its busy workers (Python < 3.14 has no public way).
-            for process in list((self._executor._processes or {}).values()):
-                process.terminate()
-        if self._executor is not None:
-            self._executor.shutdown(wait=True, cancel_futures=stopped)
-        if self._client is not None:
-            self._client.close()
-        return False
+    (``--scheduler``), a process pool (``--workers`` > 1) or None; shut down afterwards
+    (see analysis.parallel.executor_scope; after an interruption, ``args.stop()``, busy
+    workers are ended, not awaited)."""
+    from .analysis.parallel import executor_scope
+    workers, scheduler = getattr(args, "workers", 1), getattr(args, "scheduler", None)
+    if scheduler and workers > 1:
+        raise ConfigError("--workers: runs on this machine; --scheduler runs on a cluster: give one of them")
+    return executor_scope(workers=workers, scheduler=scheduler, stop=getattr(args, "stop", None),
+                          scheduler_path="--scheduler")
 
 
 def _write_json(out: Path, summary: dict) -> None:
