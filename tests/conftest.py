@@ -19,3 +19,14 @@ def scenario_for(airframe_name: str, **overlay) -> Scenario:
         else:
             data[key] = value
     return load_scenario(data=yaml.safe_dump(data))
+
+
+def assert_matrix_close(actual, desired, *, rtol: float) -> None:
+    """‖actual − desired‖₂ ≤ rtol·‖desired‖₂: a matrix compared relative to its norm. An
+    entry-wise rtol/atol asks an entry that is zero in exact arithmetic (an off-diagonal, say)
+    to come out below atol, whereas rounding leaves it at a few eps times the matrix's size
+    — how many eps depends on the CPU's summation order and fused multiply-adds."""
+    import numpy as np
+    actual, desired = np.asarray(actual, dtype=float), np.asarray(desired, dtype=float)
+    error, size = np.linalg.norm(actual - desired, 2), np.linalg.norm(desired, 2)
+    assert error <= rtol * size, f"‖actual − desired‖₂ = {error:.3g} > {rtol:g}·‖desired‖₂ = {rtol * size:.3g}"

@@ -31,8 +31,9 @@ def test_mjcf_has_the_plants_bodies_joints_and_mass(airframe_name):
     assert model.ngeom == 0
     assert model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
     context = plant.CreateDefaultContext()
-    np.testing.assert_allclose(np.sum(model.body_mass), plant.CalcTotalMass(context), rtol=1e-14)
-    np.testing.assert_allclose(np.sum(model.body_mass), 120.0, rtol=1e-14)
+    # A sum of ~15 body masses, in another order in each program: a few eps of the total.
+    np.testing.assert_allclose(np.sum(model.body_mass), plant.CalcTotalMass(context), rtol=1e-13)
+    np.testing.assert_allclose(np.sum(model.body_mass), 120.0, rtol=1e-13)
     np.testing.assert_allclose(model.opt.gravity, [0.0, 0.0, -9.81], rtol=0, atol=0)
     # Joint damping and effort clamps from the LWR model (0.5 N m s/rad, ±176 N m at A1).
     joint_1 = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "lwr_joint_1")
@@ -63,8 +64,10 @@ def test_armature_is_drakes_reflected_rotor_inertia_on_the_mass_matrix_diagonal(
     mujoco.mj_fullM(model, data, M_without)
     # J_m N² (models/lwr/lwr.sdf): 1.3e-5 · 160² = 0.3328, 8.5e-6 · 160² = 0.2176, 3e-6 · 160² = 0.0768.
     reflected = np.array([0.3328, 0.3328, 0.2176, 0.2176, 0.2176, 0.0768, 0.0768])
+    # A difference of two mass matrices: it rounds at eps of M's largest entries (the
+    # 120 kg helicopter's), not of the reflected inertias.
     np.testing.assert_allclose(M - M_without, np.diag(np.r_[np.zeros(6), reflected]),
-                               rtol=0, atol=1e-14)
+                               rtol=0, atol=1e-14 * np.abs(M).max())
 
 
 def test_welded_point_masses_are_merged_into_their_parents():
@@ -91,15 +94,17 @@ def test_state_map_round_trip_and_velocity_convention():
     v = rng.normal(size=13)
     qpos, qvel = smap.to_mujoco(q, v)
     q_back, v_back = smap.from_mujoco(qpos, qvel)
-    np.testing.assert_allclose(q_back, q, rtol=0, atol=1e-14)
-    np.testing.assert_allclose(v_back, v, rtol=0, atol=1e-14)
+    # Through a quaternion and back (trigonometric functions, whose last bit differs between
+    # libms): a few eps of these O(1) values; 1e-13 is ~100x that.
+    np.testing.assert_allclose(q_back, q, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(v_back, v, rtol=0, atol=1e-13)
     # The fuselage's world-frame spatial velocity, as MuJoCo reports it, is Drake's [w_W; v_W].
     data = mujoco.MjData(model)
     data.qpos[:], data.qvel[:] = qpos, qvel
     mujoco.mj_forward(model, data)
     velocity = np.zeros(6)  # [angular; linear] of the body's CoM (= Ho here), in W.
     mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, mj.fuselage_id, velocity, 0)
-    np.testing.assert_allclose(velocity, v[:6], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(velocity, v[:6], rtol=0, atol=1e-13)  # rotated there and back: a few eps
 
 
 def test_open_loop_agrees_over_a_large_motion():
@@ -144,7 +149,7 @@ def test_hover_law_holds_an_exact_hover():
     # At the hover point, level and still, the law's wrench and torques are the exact
     # generalized forces that cancel gravity: the plant does not accelerate.
     wrench = law.helicopter(np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3))
-    np.testing.assert_allclose(wrench[3:], [0.0, 0.0, 120.0 * 9.81], rtol=1e-14)
+    np.testing.assert_allclose(wrench[3:], [0.0, 0.0, 120.0 * 9.81], rtol=1e-13)  # the mass: a sum, see above
     tau = np.r_[wrench, np.zeros(7)]
     plant.get_applied_generalized_force_input_port().FixValue(context, tau)
     q0 = np.array([joint.get_angle(context) for joint in am.arm_joints])

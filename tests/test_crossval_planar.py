@@ -186,7 +186,10 @@ def test_compiled_system_follows_the_diagram():
     drake, nfev = simulate_drake(PARAMS, CONTROLLER, x0, T_EVAL,
                                  accuracy=1e-10)
     assert compiled_nfev == nfev
-    np.testing.assert_allclose(compiled, drake, rtol=0, atol=1e-12)
+    # The same steps on derivatives that differ by rounding (~1e-14 of the state, above):
+    # over the run the difference grows to ~1e-14 of the trajectory's size (7e-14 of 4.8
+    # measured); 1e-12 of that size leaves a margin for another CPU's rounding.
+    np.testing.assert_allclose(compiled, drake, rtol=0, atol=1e-12 * np.abs(drake).max())
 
 
 def test_rejected_rk5_steps_do_not_reuse_stale_outputs():

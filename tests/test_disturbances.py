@@ -44,7 +44,8 @@ def test_gust_is_a_raised_cosine_along_world_y_at_the_fuselage_com(t, expected_N
     force = _gust_force(gust, t)
     assert int(force.body_index) == 7
     np.testing.assert_array_equal(force.p_BoBq_B, np.zeros(3))
-    np.testing.assert_allclose(force.F_Bq_W.translational(), [0.0, expected_N, 0.0], rtol=0, atol=1e-12)
+    # The raised cosine at these times rounds at a few eps of the 80 N peak.
+    np.testing.assert_allclose(force.F_Bq_W.translational(), [0.0, expected_N, 0.0], rtol=1e-13, atol=1e-12)
     np.testing.assert_array_equal(force.F_Bq_W.rotational(), np.zeros(3))
 
 
@@ -54,7 +55,7 @@ def test_gust_has_the_autodiff_scalar_type_after_conversion():
     context.SetTime(2.0)
     (force,) = gust.GetOutputPort("spatial_force").Eval(context)
     value = force.F_Bq_W.translational()[1]
-    assert isinstance(value, AutoDiffXd) and value.value() == pytest.approx(80.0, abs=1e-12)
+    assert isinstance(value, AutoDiffXd) and value.value() == pytest.approx(80.0, rel=1e-13)
 
 
 def test_raised_cosine_integrates_to_half_its_duration():
@@ -89,7 +90,8 @@ def test_target_motion_adds_the_sway_to_y_and_its_rate_to_v_y_only():
         expected = base.copy()
         expected[1] += dy
         expected[7] += dv
-        np.testing.assert_allclose(out, expected, rtol=0, atol=1e-15)
+        # cos(π/2) is 6e-17, not 0, and the sums round at eps of the 0.8 m/rad values: 1e-13.
+        np.testing.assert_allclose(out, expected, rtol=0, atol=1e-13)
 
 
 def test_target_motion_rate_is_the_derivative_of_its_position():
@@ -121,16 +123,18 @@ def test_arm_swing_reaches_the_rated_speed_toward_the_middle_of_each_range_and_r
     # |A| = v P / π; joint 1 at 0 swings up, joint 2 (0.6) down, joint 4 (−1.2) up.
     expected = np.zeros(7)
     expected[[0, 1, 3]] = np.array([1.0, -1.0, 1.0]) * RATED[[0, 1, 3]] * 2.0 / np.pi
-    np.testing.assert_allclose(amplitudes, expected, rtol=1e-14, atol=0)
+    np.testing.assert_allclose(amplitudes, expected, rtol=1e-13, atol=0)  # the formula in another order
     swing = ArmJointSwing(config, Q0, amplitudes)
     assert swing.num_input_ports() == 0 and swing.ToAutoDiffXd() is not None
-    np.testing.assert_allclose(_swing_target(swing, 0.4), np.r_[Q0, np.zeros(7)], rtol=0, atol=1e-15)
+    # Q0 + A sin(·) where the sine is 0 only up to rounding (sin(π) = 1.2e-16): 1e-13 of
+    # the 1.2 rad angles.
+    np.testing.assert_allclose(_swing_target(swing, 0.4), np.r_[Q0, np.zeros(7)], rtol=0, atol=1e-13)
     quarter = _swing_target(swing, 0.5 + 0.5)  # a quarter period in: the peak rate, half the amplitude
     np.testing.assert_allclose(quarter[7:], expected * np.pi / 2.0, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(np.abs(quarter[7:])[[0, 1, 3]], RATED[[0, 1, 3]], rtol=1e-12)
     np.testing.assert_allclose(quarter[:7], Q0 + 0.5 * expected, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(_swing_target(swing, 1.5)[:7], Q0 + expected, rtol=1e-12, atol=1e-15)  # turn
-    np.testing.assert_allclose(_swing_target(swing, 2.6), np.r_[Q0, np.zeros(7)], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(_swing_target(swing, 2.6), np.r_[Q0, np.zeros(7)], rtol=0, atol=1e-13)
 
 
 def test_arm_swing_outside_a_joint_range_is_refused():

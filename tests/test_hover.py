@@ -141,7 +141,8 @@ def test_turbulent_hover_trims_as_calm_and_its_loads_enter_the_linearisation():
     trim = trim_hover(windy)
     assert trim.residual <= 1e-9
     np.testing.assert_allclose(trim.context.get_continuous_state_vector().CopyToVector(),
-                               calm_trim.context.get_continuous_state_vector().CopyToVector(), rtol=0, atol=1e-12)
+                               calm_trim.context.get_continuous_state_vector().CopyToVector(), rtol=1e-12,
+                               atol=1e-12)  # the state holds ~1e3 N lags: atol alone was below their last bit
     (calm_linear, names), (linear, windy_names) = linearize_hover(calm, calm_trim), linearize_hover(windy, trim)
     assert windy_names == names
     delta = linear.A() - calm_linear.A()

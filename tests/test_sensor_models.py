@@ -143,7 +143,8 @@ def test_imu_body_rates_in_H_and_initial_sample():
     _, attitude = logs["attitude"]
     np.testing.assert_allclose(body_rates, np.tile([0.0, -1.0, 0.0], (len(body_rates), 1)),
                                rtol=0, atol=1e-12)
-    np.testing.assert_allclose(attitude[:, 2], math.pi / 2, rtol=0, atol=1e-15)
+    # Yaw through a rotation and back (trigonometric functions): a few eps of π/2.
+    np.testing.assert_allclose(attitude[:, 2], math.pi / 2, rtol=0, atol=1e-13)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -93,10 +93,11 @@ def test_linearising_a_linear_block_returns_its_own_matrices():
                        output_port_index=rotor.GetOutputPort("generated").get_index())
     rates = 2 * np.pi * np.array([scenario.rotor.lift_bandwidth_hz, scenario.rotor.torque_bandwidth_hz,
                                   scenario.rotor.torque_bandwidth_hz, scenario.rotor.yaw_bandwidth_hz])
-    np.testing.assert_allclose(linear.A(), -np.diag(rates), rtol=1e-14, atol=0)
+    # Autodiff's derivative of the lag (1/τ) against 2π f: a few eps; the zeros are structural.
+    np.testing.assert_allclose(linear.A(), -np.diag(rates), rtol=1e-13, atol=0)
     expected_B = np.zeros((4, 2))
     expected_B[1, 0], expected_B[2, 1] = rates[1], rates[2]
-    np.testing.assert_allclose(linear.B(), expected_B, rtol=1e-14, atol=0)
+    np.testing.assert_allclose(linear.B(), expected_B, rtol=1e-13, atol=0)
     np.testing.assert_allclose(linear.C(), np.eye(4), atol=0)
 
 

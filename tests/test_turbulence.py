@@ -23,7 +23,7 @@ from aerial_manip.hover import make_hover_diagram
 from aerial_manip.mission import MissionScenario, make_mission_diagram
 from aerial_manip.plant import add_aerial_manipulator
 from aerial_manip.rotor import RotorDynamics, rotor_layout
-from conftest import scenario_for
+from conftest import assert_matrix_close, scenario_for
 
 RHO = 1.225
 HOVER_LIFT_N = 120.0 * 9.81
@@ -117,8 +117,12 @@ def test_van_loan_discretisation_keeps_the_stationary_covariance(axis):
     P = scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T)
     for dt in (1e-3, 0.1, 5.0):
         Phi, Qd = tb.exact_discretisation(A, B, dt)
-        np.testing.assert_allclose(Phi, scipy.linalg.expm(A * dt), rtol=1e-12, atol=1e-15)
-        np.testing.assert_allclose(Phi @ P @ Phi.T + Qd, P, rtol=1e-10, atol=1e-14)
+        # Relative to the norm: P's off-diagonal is zero in exact arithmetic and comes out at
+        # ~1e-14 (a few dozen eps of ‖P‖ = 2, from expm's scaling and squaring at Δ = 5 s),
+        # which an entry-wise atol of 1e-14 held on one CPU and not on another. 1e-12 of the
+        # norm is ~100× what rounding leaves here; a wrong Φ or Q_d is off by O(1).
+        assert_matrix_close(Phi, scipy.linalg.expm(A * dt), rtol=1e-12)
+        assert_matrix_close(Phi @ P @ Phi.T + Qd, P, rtol=1e-12)
 
 
 @pytest.mark.parametrize("axis", tb.AXES)
