@@ -13,6 +13,8 @@ from aerial_manip.cli import main
 from aerial_manip.config import Scenario
 
 distributed = pytest.importorskip("distributed", reason="dask.distributed is the optional 'dask' extra")
+# Under pytest-xdist (--dist loadgroup) the module's tests share one cluster on one worker.
+pytestmark = pytest.mark.xdist_group("dask_cluster")
 
 
 @pytest.fixture(scope="module")

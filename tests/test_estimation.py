@@ -85,6 +85,10 @@ def hover_logs():
     return hover_with_estimators(6.0)
 
 
+# Under pytest-xdist (--dist loadgroup) the tests of hover_logs run on one worker: one 6 s hover.
+HOVER_LOGS_GROUP = pytest.mark.xdist_group("estimation_hover_logs")
+
+
 def _after(logs, name, t0=1.0):
     t, data = logs[name]
     return data[t >= t0]
@@ -102,6 +106,7 @@ def test_navigation_filter_ports_and_float_only():
     assert navigation.ToAutoDiffXdMaybe() is None
 
 
+@HOVER_LOGS_GROUP
 def test_navigation_filter_beats_its_sensors_in_a_disturbed_hover(hover_logs):
     truth, estimate = _after(hover_logs, "truth"), _after(hover_logs, "estimate")
     gps = GpsConfig()
@@ -120,6 +125,7 @@ def test_navigation_filter_beats_its_sensors_in_a_disturbed_hover(hover_logs):
     assert rates < gyro, (rates, gyro)  # the gyro biases are estimated and removed
 
 
+@HOVER_LOGS_GROUP
 def test_navigation_filter_is_consistent(hover_logs):
     """NEES of (δp, δv, δθ) against its own covariance: a consistent filter has mean 9 and
     stays below the χ²(9) 95 % quantile 95 % of the time. Over one 5 s run the samples
@@ -176,6 +182,7 @@ def test_gps_outage_and_a_gps_jump_are_flagged_and_do_not_pull_the_estimate():
     assert error[t > 0.5].max() < 0.1, error.max()  # m: neither the outage nor the jump moves it
 
 
+@HOVER_LOGS_GROUP
 def test_tracker_follows_a_world_fixed_point_from_the_moving_helicopter(hover_logs):
     t, truth = hover_logs["truth"]
     frames = t >= 1.0

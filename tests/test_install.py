@@ -19,6 +19,8 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
+# Under pytest-xdist (--dist loadgroup) the three tests run on one worker: one install.
+pytestmark = pytest.mark.xdist_group("installed_copy")
 
 
 def _site_packages() -> list[str]:
@@ -46,9 +48,9 @@ def installed(tmp_path_factory):
     env = {"PYTHONPATH": ":".join([str(target), *_site_packages()]), "PATH": "/usr/bin:/bin",
            "MPLBACKEND": "Agg", "HOME": str(elsewhere)}
 
-    def run(*args, timeout=600):
+    def run(*args, timeout=600, extra_env=None):
         return subprocess.run([sys.executable, "-S", *args], cwd=elsewhere, capture_output=True, text=True,
-                              env=env, timeout=timeout)
+                              env={**env, **(extra_env or {})}, timeout=timeout)
 
     return target, elsewhere, run
 
@@ -89,7 +91,11 @@ def test_installed_copy_finds_its_models_and_draws_every_diagram(installed):
     assert result.returncode == 0, result.stderr
     assert Path(result.stdout.strip()).is_relative_to(target)
     out = elsewhere / "svg"
-    result = run(str(target / "bin" / "aerial-manip"), "diagrams", "--out", str(out))
+    # The diagrams are built and drawn, never simulated: numba's first compile of the arm's
+    # kernel in a fresh copy (no cache beside it yet; 25-70 s here, most of this test) is
+    # not what this checks. The kernels are compiled by the source tree's simulation tests.
+    result = run(str(target / "bin" / "aerial-manip"), "diagrams", "--out", str(out),
+                 extra_env={"NUMBA_DISABLE_JIT": "1"})
     assert result.returncode == 0, result.stderr
     drawn = sorted(path.name for path in out.glob("*.svg"))
     shipped = sorted(path.with_suffix(".svg").name for path in (target / "aerial_manip" / "diagrams_data").glob("*.yaml"))
