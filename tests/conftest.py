@@ -8,6 +8,21 @@ def airframe_name(request):
     return request.param
 
 
+# The tests that read default_mission_run: under pytest-xdist (--dist loadgroup) they run on
+# one worker, so the mission is flown once.
+DEFAULT_MISSION_GROUP = pytest.mark.xdist_group("default_mission")
+
+
+@pytest.fixture(scope="session")
+def default_mission_run(tmp_path_factory):
+    """The default mission, flown once per session (~30 s here) without the replay:
+    (its summary, the folder with summary.json, log.npz and fig6–fig10). Read-only for its
+    users: test_mission checks the run, notebook 05 displays it."""
+    from aerial_manip.mission import MissionScenario, run_mission
+    out = tmp_path_factory.mktemp("default_mission")
+    return run_mission(MissionScenario(), out, replay=False), out
+
+
 def scenario_for(airframe_name: str, **overlay) -> Scenario:
     """The default scenario on ``airframe_name`` with top-level sections overlaid."""
     import yaml

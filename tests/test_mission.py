@@ -9,12 +9,14 @@ from pydrake.systems.framework import InputPortIndex
 from aerial_manip.cli import main
 from aerial_manip.config import ConfigError, load_scenario
 from aerial_manip.mission import MissionScenario, make_mission_diagram, run_mission, simulate_mission
+from conftest import DEFAULT_MISSION_GROUP
 
 ORDER = ["navigate", "tracking_on", "approach", "hover_close", "grasp", "pull", "retreat", "done"]
 
 
-def test_default_mission_completes(tmp_path):
-    summary = run_mission(MissionScenario(), tmp_path, replay=False)
+@DEFAULT_MISSION_GROUP
+def test_default_mission_completes(default_mission_run):
+    summary, out = default_mission_run
     assert summary["completed"], summary
     assert [p["name"] for p in summary["phases"]] == ORDER
     starts = [p["t_start"] for p in summary["phases"]]
@@ -24,8 +26,8 @@ def test_default_mission_completes(tmp_path):
     assert summary["max_interaction_force_during_pull_N"] > summary["breakaway_force_N"]
     for name in ("summary.json", "log.npz", "fig6_end_effector.png", "fig7_cog.png", "fig8_joint_torques.png",
                  "fig9_joint_velocities.png", "fig10_angular_rates.png"):
-        assert (tmp_path / name).is_file(), name
-    log = np.load(tmp_path / "log.npz")
+        assert (out / name).is_file(), name
+    log = np.load(out / "log.npz")
     assert {"time", "fuselage_state", "arm_state", "arm_torque", "grasp_force", "p_mE"} <= set(log.files)
 
 

@@ -10,8 +10,13 @@ import nbclient
 import nbformat
 import pytest
 
+from conftest import DEFAULT_MISSION_GROUP
+
 REPO = Path(__file__).resolve().parents[1]
 NOTEBOOKS = sorted((REPO / "notebooks").glob("*.ipynb"))
+# Notebooks that display a run the session flies once for other tests too (the fixture
+# giving (summary, folder)), passed in AERIAL_MANIP_MISSION_RUN, instead of flying their own.
+SHARED_RUNS = {"05_grasp_experiment.ipynb": ("default_mission_run", DEFAULT_MISSION_GROUP)}
 
 
 def test_there_are_notebooks():
@@ -54,8 +59,13 @@ def test_notebook_is_committed_with_cleared_outputs(path):
             f"{path.name} cell {index} has an execution count")
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
-def test_notebook_executes(path, notebook_env):
+@pytest.mark.parametrize("path", [pytest.param(path, id=path.name, marks=SHARED_RUNS[path.name][1:])
+                                  if path.name in SHARED_RUNS else pytest.param(path, id=path.name)
+                                  for path in NOTEBOOKS])
+def test_notebook_executes(path, notebook_env, request, monkeypatch):
+    if path.name in SHARED_RUNS:
+        _, folder = request.getfixturevalue(SHARED_RUNS[path.name][0])
+        monkeypatch.setenv("AERIAL_MANIP_MISSION_RUN", str(folder))
     nb = nbformat.read(path, as_version=4)
     client = nbclient.NotebookClient(
         nb, timeout=600, kernel_name="python3",
