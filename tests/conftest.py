@@ -8,6 +8,21 @@ def airframe_name(request):
     return request.param
 
 
+# The tests that use process_pool: under pytest-xdist (--dist loadgroup) they run on one
+# worker, so the pool's workers are spawned once.
+PROCESS_POOL_GROUP = pytest.mark.xdist_group("process_pool")
+
+
+@pytest.fixture(scope="session")
+def process_pool():
+    """A spawned 2-worker process pool, shared by the tests that check a study gives the same
+    results on a pool as serially (starting one costs seconds: each worker imports Drake and
+    the package)."""
+    from aerial_manip.analysis.parallel import make_executor
+    with make_executor("process", max_workers=2) as pool:
+        yield pool
+
+
 # The tests that read default_mission_run: under pytest-xdist (--dist loadgroup) they run on
 # one worker, so the mission is flown once.
 DEFAULT_MISSION_GROUP = pytest.mark.xdist_group("default_mission")

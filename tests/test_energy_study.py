@@ -31,6 +31,7 @@ from aerial_manip.planar import (
     state_index,
 )
 from aerial_manip.plotting import plot_energy_study
+from conftest import PROCESS_POOL_GROUP
 
 G = 9.81  # m/s^2, PlanarParams().g
 
@@ -182,9 +183,9 @@ def test_gains_in_units_of_the_bound():
     assert absolute.gains(2.0) == (0.5, 2.0)
 
 
-def test_serial_and_process_pool_give_identical_results(tiny_result):
-    with make_executor("process", max_workers=2) as executor:
-        pooled = energy_study(EnergyStudyConfig(**TINY), executor)
+@PROCESS_POOL_GROUP
+def test_serial_and_process_pool_give_identical_results(tiny_result, process_pool):
+    pooled = energy_study(EnergyStudyConfig(**TINY), process_pool)
     assert len(pooled["runs"]) == len(tiny_result["runs"])
     for serial_run, pooled_run in zip(tiny_result["runs"], pooled["runs"]):
         assert serial_run.keys() == pooled_run.keys()

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from aerial_manip.analysis.eigen import least_damped_attitude_mode
-from aerial_manip.analysis.parallel import make_executor
 from aerial_manip.analysis.robustness import (VARIANTS, RobustnessConfig, case_hover, draw_errors,
                                               format_robustness_table, grasp_the_pole, robustness_study)
 from aerial_manip.analysis.stats import wilson_interval
@@ -13,6 +12,7 @@ from aerial_manip.config import ConfigError, Scenario
 from aerial_manip.hover import (TRIM_TOLERANCE, hover_context, interaction_power, linearize_hover,
                                 trim_and_linearize, trim_hover)
 from aerial_manip.modes import without_frozen_states
+from conftest import PROCESS_POOL_GROUP
 
 
 @pytest.fixture(scope="module")
@@ -88,10 +88,10 @@ def test_holding_the_pole_adds_its_states_and_couples_the_hover_to_the_ground():
     assert held_eigenvalues.real.max() < 0.0
 
 
-def test_study_is_deterministic_for_a_seed_and_the_same_on_a_process_pool():
+@PROCESS_POOL_GROUP
+def test_study_is_deterministic_for_a_seed_and_the_same_on_a_process_pool(process_pool):
     config = RobustnessConfig(samples=1, levels=[0.1], seed=5, variants=["D_tilde"], cases=["free"])
-    with make_executor("process", max_workers=2) as executor:
-        pooled = robustness_study(config, executor=executor)
+    pooled = robustness_study(config, executor=process_pool)
     serial = robustness_study(config)
     assert pooled == serial
     am = case_hover(Scenario(), "D", "free").am

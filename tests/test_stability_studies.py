@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from aerial_manip.analysis.eigen import eigen_case, to_control_ss
-from aerial_manip.analysis.parallel import make_executor
 from aerial_manip.analysis.sweeps import hover_eigenvalues, kv_eigenvalues, sweep, with_parameter
 from aerial_manip.config import ConfigError, Scenario
 from aerial_manip.hover import linearize_hover, make_hover_diagram, modes, trim_hover
+from conftest import PROCESS_POOL_GROUP
 
 
 def test_phase_cycle_is_the_lightly_damped_roll_pitch_mode_without_decoupling():
@@ -33,11 +33,11 @@ def test_kv_eigenvalues_are_exactly_affine_in_kv():
         np.testing.assert_allclose(np.sort_complex(eigenvalues), np.sort_complex(direct), rtol=1e-7, atol=1e-7)
 
 
-def test_sweep_serial_equals_process_pool():
+@PROCESS_POOL_GROUP
+def test_sweep_serial_equals_process_pool(process_pool):
     scenario = Scenario()
     serial = sweep(scenario, "f_bw", [20.0, 40.0])
-    with make_executor("process", max_workers=2) as executor:
-        pooled = sweep(scenario, "f_bw", [20.0, 40.0], executor=executor)
+    pooled = sweep(scenario, "f_bw", [20.0, 40.0], executor=process_pool)
     assert serial == pooled
     assert all(v < 0 for v in serial["max_real_part"])
 
