@@ -4,6 +4,8 @@ as serial, through the library and through the command line's ``--scheduler``.""
 import csv
 import json
 import logging
+import os
+from pathlib import Path
 
 import pytest
 
@@ -12,6 +14,8 @@ from aerial_manip.analysis.sweeps import sweep
 from aerial_manip.cli import main
 from aerial_manip.config import Scenario
 
+REPO = Path(__file__).resolve().parents[1]
+
 distributed = pytest.importorskip("distributed", reason="dask.distributed is the optional 'dask' extra")
 # Under pytest-xdist (--dist loadgroup) the module's tests share one cluster on one worker.
 pytestmark = pytest.mark.xdist_group("dask_cluster")
@@ -19,14 +23,22 @@ pytestmark = pytest.mark.xdist_group("dask_cluster")
 
 @pytest.fixture(scope="module")
 def dask_cluster():
-    """Two spawned worker processes (they import this tree: run with PYTHONPATH set, as the
-    README's test command does from the checkout)."""
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, silence_logs=logging.ERROR)
+    """Two worker processes. They import aerial_manip themselves: the source tree under test
+    is put first on the PYTHONPATH they inherit (not an installed copy)."""
+    previous = os.environ.get("PYTHONPATH")
+    os.environ["PYTHONPATH"] = os.pathsep.join([str(REPO)] + ([previous] if previous else []))
     try:
-        yield cluster
+        cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                           dashboard_address=None, silence_logs=logging.ERROR)
+        try:
+            yield cluster
+        finally:
+            cluster.close()
     finally:
-        cluster.close()
+        if previous is None:
+            os.environ.pop("PYTHONPATH")
+        else:
+            os.environ["PYTHONPATH"] = previous
 
 
 @pytest.fixture(scope="module")
