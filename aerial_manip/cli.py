@@ -11,7 +11,7 @@ import threading
 import time
 from pathlib import Path
 
-from .analysis.parallel import SCHEDULER_TIMEOUT_S
+from .analysis.parallel import SCHEDULER_TIMEOUT_S, executor_scope
 from .config import (AIRFRAMES, COUPLINGS, DECOUPLING_ROTOR_MODELS, DECOUPLINGS, ROTOR_MODELS, TURBULENCE_W20_KT,
                      YAW_AXIS_COUPLINGS, ConfigError)
 from .results import folder_files, prepare_out_dir, write_manifest, write_text_atomic
@@ -206,7 +206,6 @@ def _executor_scope(args):
     (``--scheduler``), a process pool (``--workers`` > 1) or None; shut down afterwards
     (see analysis.parallel.executor_scope; after an interruption, ``args.stop()``, busy
     workers are ended, not awaited)."""
-    from .analysis.parallel import executor_scope
     workers, scheduler = getattr(args, "workers", 1), getattr(args, "scheduler", None)
     if scheduler and workers > 1:
         raise ConfigError("--workers: runs on this machine; --scheduler runs on a cluster: give one of them")
