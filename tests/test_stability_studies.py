@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from aerial_manip.analysis.eigen import eigen_case, to_control_ss
-from aerial_manip.analysis.parallel import make_executor
 from aerial_manip.analysis.sweeps import hover_eigenvalues, kv_eigenvalues, sweep, with_parameter
 from aerial_manip.config import ConfigError, Scenario
 from aerial_manip.hover import linearize_hover, make_hover_diagram, modes, trim_hover
+from conftest import PROCESS_POOL_GROUP
 
 
 def test_phase_cycle_is_the_lightly_damped_roll_pitch_mode_without_decoupling():
@@ -33,11 +33,11 @@ def test_kv_eigenvalues_are_exactly_affine_in_kv():
         np.testing.assert_allclose(np.sort_complex(eigenvalues), np.sort_complex(direct), rtol=1e-7, atol=1e-7)
 
 
-def test_sweep_serial_equals_process_pool():
+@PROCESS_POOL_GROUP
+def test_sweep_serial_equals_process_pool(process_pool):
     scenario = Scenario()
     serial = sweep(scenario, "f_bw", [20.0, 40.0])
-    with make_executor("process", max_workers=2) as executor:
-        pooled = sweep(scenario, "f_bw", [20.0, 40.0], executor=executor)
+    pooled = sweep(scenario, "f_bw", [20.0, 40.0], executor=process_pool)
     assert serial == pooled
     assert all(v < 0 for v in serial["max_real_part"])
 
@@ -93,10 +93,11 @@ def test_linearising_a_linear_block_returns_its_own_matrices():
                        output_port_index=rotor.GetOutputPort("generated").get_index())
     rates = 2 * np.pi * np.array([scenario.rotor.lift_bandwidth_hz, scenario.rotor.torque_bandwidth_hz,
                                   scenario.rotor.torque_bandwidth_hz, scenario.rotor.yaw_bandwidth_hz])
-    np.testing.assert_allclose(linear.A(), -np.diag(rates), rtol=1e-14, atol=0)
+    # Autodiff's derivative of the lag (1/τ) against 2π f: a few eps; the zeros are structural.
+    np.testing.assert_allclose(linear.A(), -np.diag(rates), rtol=1e-13, atol=0)
     expected_B = np.zeros((4, 2))
     expected_B[1, 0], expected_B[2, 1] = rates[1], rates[2]
-    np.testing.assert_allclose(linear.B(), expected_B, rtol=1e-14, atol=0)
+    np.testing.assert_allclose(linear.B(), expected_B, rtol=1e-13, atol=0)
     np.testing.assert_allclose(linear.C(), np.eye(4), atol=0)
 
 
