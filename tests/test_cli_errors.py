@@ -25,7 +25,7 @@ COMMANDS = {("diagrams",), ("hover",), ("mission",), ("campaign",), ("bench",), 
             ("analyze", "eigen"), ("analyze", "sweep"), ("analyze", "robustness")}
 WITH_CONFIG = [("hover",), ("mission",), ("campaign",), ("analyze", "eigen"), ("analyze", "sweep"),
                ("analyze", "robustness")]
-WITH_RUN_OUT = [c for c in COMMANDS if c != ("diagrams",)]
+WITH_RUN_OUT = sorted(c for c in COMMANDS if c != ("diagrams",))  # sorted: every xdist worker collects the same order
 WITH_EXECUTOR = [("campaign",), ("analyze", "energy"), ("analyze", "eigen"), ("analyze", "sweep"),
                  ("analyze", "robustness")]
 # Options with no bad value to give (help is not an input).
