@@ -120,21 +120,6 @@ def horizontal_offset_from_axis(r_W, p_WH):
     return d, (np.sqrt(d2) if d2 > 0 else d2 * 0.0)
 
 
-def so3_exp(phi) -> np.ndarray:
-    """The rotation matrix exp([φ×]) of the rotation vector φ (rad), float."""
-    x, y, z = float(phi[0]), float(phi[1]), float(phi[2])
-    angle2 = x * x + y * y + z * z
-    if angle2 < 1e-16:
-        a, b = 1.0, 0.5
-    else:
-        angle = math.sqrt(angle2)
-        a, b = math.sin(angle) / angle, (1.0 - math.cos(angle)) / angle2
-    # I + a K + b K² with K = [φ×], K² = φφᵀ − |φ|² I, written out
-    return np.array([[1.0 - b * (y * y + z * z), b * x * y - a * z, b * x * z + a * y],
-                     [b * x * y + a * z, 1.0 - b * (x * x + z * z), b * y * z - a * x],
-                     [b * x * z - a * y, b * y * z + a * x, 1.0 - b * (x * x + y * y)]])
-
-
 def so3_log(R) -> np.ndarray:
     """The rotation vector φ (rad) with exp([φ×]) = R, |φ| ≤ π, float."""
     R = np.asarray(R, float)
@@ -148,10 +133,3 @@ def so3_log(R) -> np.ndarray:
         axis *= np.where(np.sign(vee) == 0, 1.0, np.sign(vee))
         return angle * axis / np.linalg.norm(axis)
     return angle / np.sin(angle) * vee
-
-
-def euler_rate_matrix(rpy) -> np.ndarray:
-    """E(rpy) with body rates u = E rpy_dot (the matrix of euler_rates_to_body_rates), float."""
-    sr, cr = np.sin(rpy[0]), np.cos(rpy[0])
-    sp, cp = np.sin(rpy[1]), np.cos(rpy[1])
-    return np.array([[1.0, 0.0, -sp], [0.0, cr, sr * cp], [0.0, -sr, cr * cp]])

@@ -33,7 +33,7 @@ _IMU_START = N_NOMINAL + N_ERROR * N_ERROR
 
 @njit(cache=True)
 def so3_exp(x, y, z):
-    """exp([φ×]) of φ = (x, y, z), as ``frames.so3_exp``."""
+    """exp([φ×]) of the rotation vector φ = (x, y, z) (rad): I + a K + b K², K = [φ×], written out."""
     angle2 = x * x + y * y + z * z
     if angle2 < 1e-16:
         a, b = 1.0, 0.5
