@@ -217,3 +217,33 @@ def test_tracker_barely_sees_the_gps_position_noise():
     (tracker_base, position_base), (tracker_loud, position_loud) = errors(base), errors(loud)
     assert position_loud > 3.0 * position_base
     assert tracker_loud < 1.5 * tracker_base + 0.002, (tracker_base, tracker_loud)
+
+
+def test_tracker_noise_free_frame_moves_an_exact_state_by_nothing():
+    """A frame consistent with the truth leaves an exact state where it is: the carried
+    frame is z' = p − R_WHᵀ b τ when the navigation velocity runs ahead of the true one by
+    b (v_true = v̂ − b) over the latency τ; the wrong sign of that term moved it by 2 R_WHᵀ b τ."""
+    tracker = TargetTracker(X_HC, vision=VisionConfig())
+    b = np.array([0.4, -0.3, 0.2])  # m/s: large, so a sign error would move the point by cm
+    tau = 0.08
+    R_then, R_now = rotation_WH([0.05, -0.03, 0.2]), rotation_WH([0.02, 0.04, 0.25])
+    p_WH_then, v_true = np.array([1.0, 2.0, 3.0]), np.array([0.5, -0.2, 0.1])
+    p_WH_now = p_WH_then + v_true * tau
+    d_then = np.array([7.0, -1.0, 0.5])             # the integral of v̂ at the exposure
+    d_now = d_then + (v_true + b) * tau              # v̂ = v_true + b
+    p_W = P_WT
+    z_then = R_then.T @ (p_W - p_WH_then)            # the point in H at the exposure, exactly
+    p_C = tracker._R_HC.T @ (z_then - tracker._p_HC)
+    p_now = R_now.T @ (p_W - p_WH_now)
+    x = np.r_[p_now, np.zeros(3), b]
+    P = np.diag(np.r_[np.full(6, 1e-4), np.full(3, 1e-3)])
+    status = np.zeros(6)
+    status[2] = 1.0  # the grasp point has had its first frame
+    poses = np.r_[0.0, R_then.ravel(), d_then][None, :]
+    x_new, _ = tracker._fuse(0, x, P, status, poses, 0.0, p_C, R_now, d_now, tau)
+    # Rotations and sums of metre-sized values: rounding holds ~1e-15 m.
+    np.testing.assert_allclose(x_new, x, rtol=0, atol=1e-12)
+    # A first frame starts at the same exact point.
+    status[2] = 0.0
+    x_first, _ = tracker._fuse(0, np.r_[np.zeros(6), b], P, status, poses, 0.0, p_C, R_now, d_now, tau)
+    np.testing.assert_allclose(x_first[0:3], p_now, rtol=0, atol=1e-12)

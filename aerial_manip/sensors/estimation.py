@@ -407,7 +407,8 @@ class TargetTracker(LeafSystem):
     (``p_C`` in the camera frame C, exposed at ``vision_sample_time``) is put into H with
     the camera mount, ``z = p_HC + R_HC p_C``, and carried from the pose at its exposure
     (kept over the vision latency τ) to now with the integral d of v̂:
-    ``z' = R_WHᵀ (R_WH,then z + d_then − d_now) = p + R_WHᵀ b τ + n``, fused with
+    ``z' = R_WHᵀ (R_WH,then z + d_then − d_now) = p − R_WHᵀ b τ + n`` (d overshoots the
+    true displacement by b τ; a point's first frame starts at ``z' + R_WHᵀ b τ``), fused with
     R = σ_p² I + σ_θ² |z|² (I − ẑẑᵀ) (position and camera-orientation noise of
     ``sensors.vision``; the orientation error common to both points of a frame is
     treated as independent). The two points observe b together, so a slowly wrong
@@ -555,7 +556,7 @@ class TargetTracker(LeafSystem):
         block = slice(3 * i, 3 * i + 3)
         H = np.zeros((3, _N_TRACKER))
         H[:, block] = np.eye(3)
-        H[:, -3:] = R_WH.T * (t - frame_time)
+        H[:, -3:] = -R_WH.T * (t - frame_time)  # z' = p − R_WHᵀ b τ: d ran ahead by b τ
         x, P = x.copy(), P.copy()
         if status[2 + 2 * i] < 0.5:  # the point's first frame: its estimate starts there
             x[block] = z - H[:, -3:] @ x[-3:]
