@@ -59,7 +59,19 @@ def envelope_violation(fuselage_state, envelope: Envelope) -> str | None:
 DRAKE_NON_FINITE_ERRORS = ("Detected NaN in applied generalized force input port", "condition 'AllFinite(")
 
 
+# An error-controlled integrator that cannot keep its accuracy with any allowed step: a
+# run blowing up (the error grows faster than the step can shrink), reported as one.
+DRAKE_INTEGRATOR_FAILURES = ("Error control wants to select step smaller than minimum",)
+
+
 def non_finite_error(error: RuntimeError) -> str | None:
     """Which of DRAKE_NON_FINITE_ERRORS ``error`` is (its text), or None."""
     text = str(error)
     return next((marker for marker in DRAKE_NON_FINITE_ERRORS if marker in text), None)
+
+
+def divergence_error(error: RuntimeError) -> str | None:
+    """Which of Drake's errors of a diverging run (DRAKE_NON_FINITE_ERRORS and
+    DRAKE_INTEGRATOR_FAILURES) ``error`` is, or None (a modelling error: let it propagate)."""
+    text = str(error)
+    return non_finite_error(error) or next((m for m in DRAKE_INTEGRATOR_FAILURES if m in text), None)

@@ -204,3 +204,11 @@ def test_a_position_integral_adds_the_roots_of_its_characteristic_cubic():
         # Measured: within 1 % (the attitude loop's lag couples in); three axes each.
         close = np.abs(eigenvalues - root) <= 0.02 * abs(root)
         assert close.sum() >= 2 if root.imag == 0 else close.sum() >= 1, (root, sorted(eigenvalues, key=abs)[:8])
+
+
+def test_only_drakes_blow_up_errors_end_a_hover_run_as_a_divergence():
+    from aerial_manip.safety import divergence_error
+    assert divergence_error(RuntimeError("Error control wants to select step smaller than minimum allowed (1e-14)"))
+    assert divergence_error(RuntimeError("Detected NaN in applied generalized force input port of plant"))
+    # Anything else is a modelling error, which simulate_hover lets propagate.
+    assert divergence_error(RuntimeError("InputPort::Eval(): required InputPort[0] is not connected")) is None

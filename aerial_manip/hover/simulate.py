@@ -10,7 +10,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import EventStatus
 
 from ..frames import body_rates_series
-from ..safety import Divergence, Envelope, envelope_violation
+from ..safety import Divergence, Envelope, divergence_error, envelope_violation
 from .diagram import HoverDiagram
 
 # The default integrator of hover runs: fixed-step RK2 at 5 ms. Against an RK5 1e-10
@@ -91,6 +91,8 @@ def simulate_hover(hover: HoverDiagram, context, duration_s: float, *,
     try:
         simulator.AdvanceTo(t_start + duration_s)
     except RuntimeError as error:
+        if divergence_error(error) is None:
+            raise  # not a run blowing up: a modelling error
         if "divergence" not in report:
             report["divergence"] = Divergence(run_context.get_time(), f"integrator failed: {error}")
     wall = time.perf_counter() - start
