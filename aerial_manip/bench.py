@@ -317,8 +317,10 @@ SOAK_BOUNDS = dict(max_position_dev_m=1.0, max_attitude_dev_rad=np.radians(10.0)
 def soak_scenario(seed: int = 0) -> Scenario:
     """The soak's hover: the arm on joint hold under moderate Dryden turbulence (seeded,
     from 1 s, the record 600 s long and mirrored past its end) and the lateral gust of the
-    disturbed hover (80 N peak at 1–3 s)."""
+    disturbed hover (80 N peak at 1–3 s), with the mission's position integral (a flying
+    helicopter's loop: the PD law alone lets a steady wind load offset the hover)."""
     scenario = Scenario()
+    scenario.helicopter_control.k_i_1_s3 = MissionScenario().scenario.helicopter_control.k_i_1_s3
     scenario.turbulence.enabled = True
     scenario.turbulence.intensity = "moderate"
     scenario.turbulence.seed = int(seed)
