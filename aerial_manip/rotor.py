@@ -23,7 +23,7 @@ from numba import njit
 
 from .config import RotorConfig
 from .faults import FaultWindow
-from .frames import FUSELAGE_STATE_SIZE, rotation_WH, skew
+from .frames import FUSELAGE_STATE_SIZE, skew
 
 
 @dataclass(frozen=True)
@@ -224,10 +224,17 @@ def wrench_on_body(applied_force_type, spatial_force_type, body_index, wrench_H,
     """The ExternallyAppliedSpatialForce (of the scalar type of ``applied_force_type``) that
     applies the wrench ``wrench_H`` = [τ; f] (N m, N; in H, about the body origin) to the
     body ``body_index``, re-expressed in W with ``R_WH``."""
+    return wrench_W_on_body(applied_force_type, spatial_force_type, body_index,
+                            np.concatenate([R_WH @ wrench_H[:3], R_WH @ wrench_H[3:]]))
+
+
+def wrench_W_on_body(applied_force_type, spatial_force_type, body_index, wrench_W):
+    """The same for a wrench ``wrench_W`` = [τ; f] already expressed in W (about the body
+    origin)."""
     force = applied_force_type()
     force.body_index = body_index
     force.p_BoBq_B = np.zeros(3)
-    force.F_Bq_W = spatial_force_type(tau=R_WH @ wrench_H[:3], f=R_WH @ wrench_H[3:])
+    force.F_Bq_W = spatial_force_type(tau=wrench_W[:3], f=wrench_W[3:])
     return force
 
 
@@ -416,21 +423,12 @@ def RotorDynamics_(T):
             s = np.asarray(self._fuselage_port.Eval(context))
             return self._wrench(self._wrench_per_state, self._h_H, *self._wrench_coefficients, x, s)
 
-        def wrench_H_and_rotation(self, context):
-            """([τ; f] about Ho in H, R_WH) from the generated state and the fuselage motion."""
-            wrench, _ = self.wrenches(context)
-            return wrench, rotation_WH(self._fuselage_port.Eval(context)[0:3])
-
         def _calc_wrench_H(self, context, output):
             output.SetFromVector(self.wrenches(context)[0])
 
         def _calc_spatial_force(self, context, output):
             _, wrench_W = self.wrenches(context)
-            force = self._AppliedForce()
-            force.body_index = self._body_index
-            force.p_BoBq_B = np.zeros(3)
-            force.F_Bq_W = self._SpatialForce(tau=wrench_W[:3], f=wrench_W[3:])
-            output.set_value([force])
+            output.set_value([wrench_W_on_body(self._AppliedForce, self._SpatialForce, self._body_index, wrench_W)])
 
     return Impl
 

@@ -184,16 +184,19 @@ def CartesianImpedanceController_(T):
                 value_producer=ValueProducer(allocate=lambda: AbstractValue.Make(dict()),
                                              calc=self._calc_terms_cache),
                 prerequisites_of_calc=law_inputs)
-            self._step_cache = self.DeclareCacheEntry(
-                description="torque and yaw torque",
-                value_producer=ValueProducer(allocate=lambda: AbstractValue.Make((None, None)),
-                                             calc=self._calc_step_cache),
-                prerequisites_of_calc=law_inputs)
-            # Mode yaw_axis shares the law's result with ψ_d's rate (the cache); otherwise
+            # Mode yaw_axis shares the law's result with ψ_d's rate (a cache entry); otherwise
             # the output computes it directly (one callback a step fewer).
-            self.DeclareVectorOutputPort(
-                "arm_torque", NUM_ARM_JOINTS, self._calc_torque if self._yaw_mode else self._calc_torque_direct,
-                prerequisites_of_calc={self._step_cache.ticket()} if self._yaw_mode else law_inputs)
+            if self._yaw_mode:
+                self._step_cache = self.DeclareCacheEntry(
+                    description="torque and yaw torque",
+                    value_producer=ValueProducer(allocate=lambda: AbstractValue.Make((None, None)),
+                                                 calc=self._calc_step_cache),
+                    prerequisites_of_calc=law_inputs)
+                self.DeclareVectorOutputPort("arm_torque", NUM_ARM_JOINTS, self._calc_torque,
+                                             prerequisites_of_calc={self._step_cache.ticket()})
+            else:
+                self.DeclareVectorOutputPort("arm_torque", NUM_ARM_JOINTS, self._calc_torque_direct,
+                                             prerequisites_of_calc=law_inputs)
             self.DeclareVectorOutputPort("ee_position_error", 3, self._calc_position_error,
                                          prerequisites_of_calc=states | {self._target_port.ticket()})
             self.DeclareVectorOutputPort("cog_distance", 1, self._calc_cog_distance,
