@@ -241,6 +241,8 @@ STUDY_CONTINUOUS = {
     "implicit_euler_1e-4": SimulatorConfig(integration_scheme="implicit_euler", accuracy=1e-4, max_step_size=0.1),
     "radau3_1e-4": SimulatorConfig(integration_scheme="radau3", accuracy=1e-4, max_step_size=0.1),
 }
+# The study's name of the default integrator's case.
+STUDY_DEFAULT_CASE = "continuous_rk2_fixed_5ms (default)"
 # The discrete hovers' plant periods, s (the rotor's and the arm's lags sampled exactly).
 STUDY_TIME_STEPS_S = (0.001, 0.002, 0.005)
 
@@ -271,7 +273,7 @@ def hover_integrator_study(horizon_s: float, scenario: Scenario | None = None) -
         return simulate_hover(diagram, context, horizon_s, position_target=step, config=config)
 
     reference = run(STUDY_REFERENCE)
-    cases = {"continuous_rk2_fixed_5ms (default)": _deviation(run(), reference)}
+    cases = {STUDY_DEFAULT_CASE: _deviation(run(), reference)}
     for time_step in STUDY_TIME_STEPS_S:
         discrete = make_hover_diagram(scenario, time_step=time_step)
         cases[f"discrete_{1e3 * time_step:g}ms"] = _deviation(
@@ -432,6 +434,12 @@ def soak(duration_s: float = 600.0, *, determinism_s: float = 20.0, seed: int = 
 REFERENCE_S = (10.0, 0.5)
 REPLAY_S = (5.0, 0.5)
 STUDY_S = 5.0
+# The quick bench's check of the default hover integrator after a step (the full bench
+# reads it off the integrator study's default case), s.
+QUICK_ACCURACY_S = 1.0
+# The mission's cost by system is profiled over this much of it (full / quick), s: the
+# hook slows the run ~4×, and the first seconds already run every 1 kHz system.
+STEP_COSTS_S = (6.0, 2.0)
 SOAK_S = 600.0
 
 
@@ -462,8 +470,14 @@ def speed_figures(result: dict, *, quick: bool, repeat: int, soak_s: float | Non
     integrator study and (``soak_s`` not None) the soak; with the ratios to the reference."""
     figures = dict(reference_rtf=reference_rtf(REFERENCE_S[quick], repeat), reference_seconds=REFERENCE_S[quick],
                    replay=replay_overhead(REPLAY_S[quick], repeat))
-    if not quick:
-        figures["hover_integrators"] = hover_integrator_study(STUDY_S)
+    if quick:
+        figures["hover_accuracy"] = hover_default_accuracy(QUICK_ACCURACY_S)
+    else:
+        study = hover_integrator_study(STUDY_S)
+        default = study["cases"][STUDY_DEFAULT_CASE]
+        figures.update(hover_integrators=study, hover_accuracy=dict(
+            horizon_s=STUDY_S, max_position_dev_m=default["max_position_dev_m"],
+            max_attitude_dev_rad=default["max_attitude_dev_rad"]))
     if soak_s is not None:
         figures["soak"] = soak(soak_s)
     figures.update(_reference_ratios({**result, **figures}))
@@ -518,12 +532,12 @@ def run_bench(*, quick: bool = False, repeat: int = 3, out=None, soak_s: float |
 
     result = dict(
         date=time.strftime("%Y-%m-%d"), quick=quick, repeat=repeat,
-        hover_rtf=hover_rtf, hover_seconds=hover_s, hover_accuracy=hover_default_accuracy(1.0 if quick else 5.0),
+        hover_rtf=hover_rtf, hover_seconds=hover_s,
         linearize_ms=linearize, linearize_states=int(linear.A().shape[0]),
         hover_rtf_coupling_full=hover_rtf_full, linearize_ms_coupling_full=linearize_full,
         kv_sweep_s=dict(points=points, serial=kv_serial, process_pool=kv_pool,
                         speedup=kv_serial["median"] / kv_pool["median"] if kv_pool["median"] > 0 else None),
-        mission_rtf=_stats(rtfs), mission_wall_s=_stats(wall), mission_step_costs=mission_step_costs(mission_s),
+        mission_rtf=_stats(rtfs), mission_wall_s=_stats(wall), mission_step_costs=mission_step_costs(STEP_COSTS_S[quick]),
         peak_rss_mb=float(rss_mb),
         versions=dict(drake=maybe("drake"), numpy=np.__version__, mujoco=maybe("mujoco"),
                       python=platform.python_version()),
