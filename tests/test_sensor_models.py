@@ -570,3 +570,19 @@ def test_vision_second_point_shares_the_frames_orientation_error():
     assert not np.array_equal(logs["p_CF"][1][-1], logs["p_CT"][1][-1])
     outside = run(VisionTracker(), _vision_inputs(p_WF=[3.0, 0.0, 1.0]), 0.3)  # 72° off the axis
     assert outside["tracking"][1][-1, 0] == 1.0 and outside["fixing_tracking"][1][-1, 0] == 0.0
+
+
+@pytest.mark.parametrize("cls, inputs", [case for case in SEEDED if case[0] in (ImuSensor, RealisticForceTorqueSensor,
+                                                                                 JointSensors)],
+                         ids=lambda value: value.__name__ if isinstance(value, type) else "")
+def test_compiled_plain_sample_equals_the_python_path(cls, inputs):
+    """A sensor without faults samples in one compiled kernel; with a fault window (here
+    one that opens only after the run) it takes the Python path. Both give the same
+    outputs, to the bit: the kernel is the Python arithmetic op for op."""
+    from aerial_manip.faults import FaultWindow
+    plain = cls(seed=5)
+    python_path = cls(seed=5, faults=(FaultWindow("bias", 1e3, 2e3, 1.0),))
+    t_final = 50.0 * plain.period_s
+    first, second = run(plain, inputs, t_final), run(python_path, inputs, t_final)
+    for name in first:
+        np.testing.assert_array_equal(first[name][1], second[name][1], err_msg=name)
