@@ -63,8 +63,9 @@ ROBUSTNESS_ARM_CONTROLS = ("hold", "active")
 ROBUSTNESS_ERRORS = ("inertial", "cog", "rotor_momentum", "rotor_lag")
 # The bars of a simulation (the mission, the soak): simulated time against the horizon, then
 # the mission's phase ("t = " is what a caller watching stderr waits for, tests/test_results.py).
-SIMULATED_TIME_BAR_FORMAT = ("{desc}: {percentage:3.0f}%|{bar}| t = {n:5.1f} s of {total:.1f} s "
-                             "[{elapsed}<{remaining}{postfix}]")
+SIMULATED_TIME_BAR_FORMAT = (
+    "{desc}: {percentage:3.0f}%|{bar}| t = {n:5.1f} s of {total:.1f} s [{elapsed}<{remaining}{postfix}]"
+)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -84,6 +85,7 @@ def _int_at_least(low: int):
         if value < low:
             raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {text!r}")
         return value
+
     return parse
 
 
@@ -108,9 +110,11 @@ def _positive_float(text: str) -> float:
 
 def _float_list(*, count: int | None = None, positive: bool = False):
     """Comma-separated numbers (``count`` of them, or at least one)."""
+
     def parse(text: str) -> list[float]:
-        what = (f"{count}" if count else "one or more") + " comma-separated " + (
-            "numbers > 0" if positive else "numbers")
+        what = (
+            (f"{count}" if count else "one or more") + " comma-separated " + ("numbers > 0" if positive else "numbers")
+        )
         try:
             values = [_float(v, positive=positive) for v in text.split(",")]
         except argparse.ArgumentTypeError:
@@ -118,11 +122,13 @@ def _float_list(*, count: int | None = None, positive: bool = False):
         if count is not None and len(values) != count:
             raise argparse.ArgumentTypeError(f"expected {what}, got {len(values)} in {text!r}")
         return values
+
     return parse
 
 
 def _choice_list(choices):
     """Comma-separated distinct names from ``choices``."""
+
     def parse(text: str) -> list[str]:
         names = text.split(",")
         for name in names:
@@ -131,6 +137,7 @@ def _choice_list(choices):
         if len(set(names)) != len(names):
             raise argparse.ArgumentTypeError(f"a name given twice in {text!r}")
         return names
+
     return parse
 
 
@@ -150,6 +157,7 @@ def _cmd_diagrams(args: argparse.Namespace) -> int:
 
 def _default_out(kind: str) -> Path:
     import datetime
+
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     return Path("results") / f"{kind}-{stamp}"
 
@@ -182,6 +190,7 @@ def _scenario_from_args(args: argparse.Namespace):
     import dataclasses
 
     from aerial_manip.core.config import Scenario, load_scenario
+
     scenario = _load_config(args, load_scenario) if args.config else Scenario()
     if getattr(args, "airframe", None):
         scenario.airframe.name = args.airframe
@@ -198,8 +207,10 @@ def _scenario_from_args(args: argparse.Namespace):
         control.k_v_1_s = args.kv
     if getattr(args, "coupling", None):
         if getattr(args, "compensator", None) is not None and args.coupling != "none":
-            raise ConfigError("--compensator: the coupling mode decides the compensator "
-                              "(dynamic and full use C); give one or the other")
+            raise ConfigError(
+                "--compensator: the coupling mode decides the compensator "
+                "(dynamic and full use C); give one or the other"
+            )
         scenario.coupling = args.coupling
         # The coupling modes are compared on the same disturbed hover (gust + target sway).
         disturbance = getattr(args, "disturbance", None)
@@ -228,18 +239,39 @@ def _cmd_hover(args: argparse.Namespace) -> int:
     out = _out_dir(args, "hover")
     from aerial_manip.report.hover import write_hover_study  # (validation first: this import takes seconds)
     from aerial_manip.studies.hover_study import hover_study
+
     study = hover_study(scenario, step_m=step, duration_s=args.duration, ee_target_W=args.ee_target)
     write_hover_study(study, out)
     summary = study.summary
-    keys = ["equilibrium_residual", "max_real_part", "cross_coupling_ratio", "position_error_final_m",
-            "settling_time_s", "overshoot_percent", "helicopter_position_deviation_rms_m",
-            "max_joint_torque_Nm", "diverged", "wall_time_s"]
-    keys += [k for k in ("ee_position_error_rms_m", "ee_position_error_max_m", "cog_plane_distance_rms_m")
-             if k in summary]
+    keys = [
+        "equilibrium_residual",
+        "max_real_part",
+        "cross_coupling_ratio",
+        "position_error_final_m",
+        "settling_time_s",
+        "overshoot_percent",
+        "helicopter_position_deviation_rms_m",
+        "max_joint_torque_Nm",
+        "diverged",
+        "wall_time_s",
+    ]
+    keys += [
+        k
+        for k in (
+            "ee_position_error_rms_m",
+            "ee_position_error_max_m",
+            "cog_distance_to_reference_rms_m",
+            "cog_distance_reference",
+        )
+        if k in summary
+    ]
     print(json.dumps({k: summary[k] for k in keys}, indent=2))
     if not summary["trim_converged"]:
-        print(f"aerial-manip: hover: no equilibrium found (max |xdot| = {summary['equilibrium_residual']:.2e} "
-              "at the best point); simulated from there, no eigenvalues", file=sys.stderr)
+        print(
+            f"aerial-manip: hover: no equilibrium found (max |xdot| = {summary['equilibrium_residual']:.2e} "
+            "at the best point); simulated from there, no eigenvalues",
+            file=sys.stderr,
+        )
     if summary["diverged"]:
         print(f"aerial-manip: hover {summary['divergence']}", file=sys.stderr)
     print(f"results in {out}")
@@ -254,12 +286,14 @@ def _executor_scope(args):
     workers, scheduler = getattr(args, "workers", 1), getattr(args, "scheduler", None)
     if scheduler and workers > 1:
         raise ConfigError("--workers: runs on this machine; --scheduler runs on a cluster: give one of them")
-    return executor_scope(workers=workers, scheduler=scheduler, stop=getattr(args, "stop", None),
-                          scheduler_path="--scheduler")
+    return executor_scope(
+        workers=workers, scheduler=scheduler, stop=getattr(args, "stop", None), scheduler_path="--scheduler"
+    )
 
 
 def _write_json(out: Path, summary: dict) -> None:
     from aerial_manip.report.results import write_json_atomic
+
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / "summary.json", summary, default=float)
 
@@ -268,6 +302,7 @@ def _cmd_analyze_energy(args: argparse.Namespace) -> int:
     from aerial_manip.report.energy import write_energy_summary
     from aerial_manip.report.plotting import plot_energy_study
     from aerial_manip.studies.energy import EnergyStudyConfig, energy_study, format_energy_table
+
     options = {}
     if args.duration is not None:
         options["duration"] = args.duration
@@ -285,8 +320,7 @@ def _cmd_analyze_energy(args: argparse.Namespace) -> int:
     plot_energy_study(result, out)
     write_energy_summary(result, out)
     for model in result["models"]:
-        print(f"{model} equations (linear stability limit k_v = "
-              f"{result['stability_limit_k_v'][model]:.4g} 1/s):")
+        print(f"{model} equations (linear stability limit k_v = {result['stability_limit_k_v'][model]:.4g} 1/s):")
         print(format_energy_table(result, model))
     print(f"results in {out}")
     return 0
@@ -294,6 +328,7 @@ def _cmd_analyze_energy(args: argparse.Namespace) -> int:
 
 def _cmd_analyze_eigen(args: argparse.Namespace) -> int:
     from aerial_manip.core.config import YAW_JOINT_AIRFRAMES
+
     if args.coupling in YAW_AXIS_COUPLINGS and args.airframe is None:
         args.airframe = YAW_JOINT_AIRFRAMES[0]  # the yaw-axis modes exist there only
     scenario = _scenario_from_args(args)  # refuses a yaw-axis mode on --airframe main_tail
@@ -304,26 +339,42 @@ def _cmd_analyze_eigen(args: argparse.Namespace) -> int:
         out = _out_dir(args, "eigen")
         from aerial_manip.report.plotting import plot_eigenvalues
         from aerial_manip.studies.eigen import eigen_study
-        result = eigen_study(scenario, airframes=airframes, couplings=couplings,
-                             decouplings=[args.decoupling] if args.decoupling else ["D"], executor=executor)
+
+        result = eigen_study(
+            scenario,
+            airframes=airframes,
+            couplings=couplings,
+            decouplings=[args.decoupling] if args.decoupling else ["D"],
+            executor=executor,
+        )
     control = scenario.helicopter_control
     block = args.decoupling or "D"
     inverted = scenario.rotor.model if control.decoupling_rotor_model == "same" else "lumped"
-    print(f"rotor: {scenario.rotor.model}; "
-          + ("no decoupling block" if block == "none" else f"block {block} inverts the {inverted} rotor")
-          + (", with compensator C" if control.compensator else ""))
+    print(
+        f"rotor: {scenario.rotor.model}; "
+        + ("no decoupling block" if block == "none" else f"block {block} inverts the {inverted} rotor")
+        + (", with compensator C" if control.compensator else "")
+    )
     for case in result["cases"]:
         name = f"{case['airframe']}_{case['coupling']}"
         if not case["trim_converged"]:
             print(f"{name:28s} no equilibrium (max |xdot| {case['equilibrium_residual']:.1e})")
             continue
-        plot_eigenvalues([complex(*m["eigenvalue"]) for m in case["modes"]], out / f"eigenvalues_{name}.png",
-                         f"slowest hover eigenvalues: {name}")
+        plot_eigenvalues(
+            [complex(*m["eigenvalue"]) for m in case["modes"]],
+            out / f"eigenvalues_{name}.png",
+            f"slowest hover eigenvalues: {name}",
+        )
         cycle = case["phase_cycle"]
-        print(f"{name:28s} max Re λ = {case['max_real_part']:+.4f} 1/s"
-              + (f"   phase-cycle mode λ = {cycle['eigenvalue'][0]:+.3f} ± {abs(cycle['eigenvalue'][1]):.3f}j 1/s, "
-                 f"{cycle['frequency_hz']:.3f} Hz, ζ = {cycle['damping_ratio']:.3f}"
-                 if cycle else "   no phase-cycle mode"))
+        print(
+            f"{name:28s} max Re λ = {case['max_real_part']:+.4f} 1/s"
+            + (
+                f"   phase-cycle mode λ = {cycle['eigenvalue'][0]:+.3f} ± {abs(cycle['eigenvalue'][1]):.3f}j 1/s, "
+                f"{cycle['frequency_hz']:.3f} Hz, ζ = {cycle['damping_ratio']:.3f}"
+                if cycle
+                else "   no phase-cycle mode"
+            )
+        )
     _write_json(out, result)
     print(f"results in {out}")
     return 0
@@ -334,6 +385,7 @@ def _cmd_analyze_sweep(args: argparse.Namespace) -> int:
 
     from aerial_manip.report.plotting import plot_root_locus, plot_stability_map, plot_sweep
     from aerial_manip.studies.sweeps import kv_eigenvalues, stability_map, sweep, with_parameter
+
     scenario = _scenario_from_args(args)
 
     def grid(option: str, parameter: str, low: float, high: float, count: float):
@@ -343,8 +395,10 @@ def _cmd_analyze_sweep(args: argparse.Namespace) -> int:
         if not (count == int(count) and count >= 2 and high > low):
             raise ConfigError(f"{option}: expected LOW HIGH COUNT with HIGH > LOW and a whole COUNT >= 2, got {given}")
         if parameter == "f_bw" and scenario.rotor.model != "lumped":
-            raise ConfigError(f"{option}: f_bw is the lumped rotor's torque bandwidth; the {scenario.rotor.model} "
-                              "rotor of --config has no such lag")
+            raise ConfigError(
+                f"{option}: f_bw is the lumped rotor's torque bandwidth; the {scenario.rotor.model} "
+                "rotor of --config has no such lag"
+            )
         for end in (low, high):
             try:
                 with_parameter(scenario, parameter, end)
@@ -356,8 +410,10 @@ def _cmd_analyze_sweep(args: argparse.Namespace) -> int:
     if args.map:
         parameter_y, *numbers = args.map
         if parameter_y not in SWEEP_CHOICES or parameter_y == args.parameter:
-            raise ConfigError(f"--map: PARAMETER must be one of {', '.join(SWEEP_CHOICES)} other than --parameter "
-                              f"{args.parameter}, got {parameter_y!r}")
+            raise ConfigError(
+                f"--map: PARAMETER must be one of {', '.join(SWEEP_CHOICES)} other than --parameter "
+                f"{args.parameter}, got {parameter_y!r}"
+            )
         try:
             numbers = [_finite_float(v) for v in numbers]
         except argparse.ArgumentTypeError:
@@ -366,8 +422,9 @@ def _cmd_analyze_sweep(args: argparse.Namespace) -> int:
         with _executor_scope(args) as executor:
             out = _out_dir(args, f"sweep-{args.parameter}")
             with ProgressBar(f"sweep {args.parameter} × {parameter_y}", unit="point") as bar:
-                result = stability_map(scenario, args.parameter, values, parameter_y, values_y, executor=executor,
-                                       progress=bar)
+                result = stability_map(
+                    scenario, args.parameter, values, parameter_y, values_y, executor=executor, progress=bar
+                )
         plot_stability_map(result, out / "stability_map.png")
         _write_json(out, result)
         print(f"stability map {args.parameter} × {parameter_y}: results in {out}")
@@ -377,8 +434,9 @@ def _cmd_analyze_sweep(args: argparse.Namespace) -> int:
         if args.parameter == "k_v":
             # Exact: the hover loop is affine in k_v (see analysis.sweeps.kv_eigenvalues).
             eigenvalue_sets = kv_eigenvalues(scenario, values)
-            result = dict(parameter="k_v", values=values.tolist(),
-                          max_real_part=[float(e.real.max()) for e in eigenvalue_sets])
+            result = dict(
+                parameter="k_v", values=values.tolist(), max_real_part=[float(e.real.max()) for e in eigenvalue_sets]
+            )
         else:
             with ProgressBar(f"sweep {args.parameter}", unit="value") as bar:
                 result = sweep(scenario, args.parameter, values, executor=executor, progress=bar)
@@ -388,8 +446,10 @@ def _cmd_analyze_sweep(args: argparse.Namespace) -> int:
         plot_root_locus(values, eigenvalue_sets, out / "root_locus.png", "k_v (1/s)")
     _write_json(out, result)
     unstable = [v for v, r in zip(result["values"], result["max_real_part"]) if not r < 0]
-    print(f"{args.parameter}: {len(values)} values, unstable at {len(unstable)}"
-          + (f" (from {min(unstable):g})" if unstable else ""))
+    print(
+        f"{args.parameter}: {len(values)} values, unstable at {len(unstable)}"
+        + (f" (from {min(unstable):g})" if unstable else "")
+    )
     print(f"results in {out}")
     return 0
 
@@ -403,11 +463,19 @@ def _cmd_analyze_robustness(args: argparse.Namespace) -> int:
         format_robustness_table,
         robustness_study,
     )
+
     scenario = _scenario_from_args(args)
-    config = RobustnessConfig(levels=args.levels, samples=args.samples, seed=args.seed,
-                              airframe=scenario.airframe.name, variants=args.variants, cases=args.cases,
-                              damping_threshold=args.damping_threshold, arm_control=args.arm_control,
-                              errors=args.errors).validate()
+    config = RobustnessConfig(
+        levels=args.levels,
+        samples=args.samples,
+        seed=args.seed,
+        airframe=scenario.airframe.name,
+        variants=args.variants,
+        cases=args.cases,
+        damping_threshold=args.damping_threshold,
+        arm_control=args.arm_control,
+        errors=args.errors,
+    ).validate()
     with _executor_scope(args) as executor:
         out = _out_dir(args, "robustness")
         summary = robustness_study(config, scenario, executor=executor)
@@ -427,9 +495,11 @@ def _cmd_analyze_nees(args: argparse.Namespace) -> int:
     from aerial_manip.report.navigation import format_nees_table, write_nees_study
     from aerial_manip.sensors.estimation import NavigationFilterConfig
     from aerial_manip.studies.navigation import NeesStudyConfig, navigation_consistency
+
     config = NeesStudyConfig(runs=args.runs, duration_s=args.duration, seed=args.seed).validate()
-    setup = NavigationHoverSetup(scenario=scenario,
-                                 estimator=NavigationFilterConfig(correlated_errors=not args.white_tuning))
+    setup = NavigationHoverSetup(
+        scenario=scenario, estimator=NavigationFilterConfig(correlated_errors=not args.white_tuning)
+    )
     with _executor_scope(args) as executor:
         study = navigation_consistency(config, setup, executor=executor)
     write_nees_study(study, out)
@@ -442,6 +512,7 @@ def _mission_from_args(args: argparse.Namespace):
     """The mission file (or the defaults) with the command-line overrides applied."""
     from aerial_manip.core.config import load_scenario
     from aerial_manip.loops.mission.scenario import MissionScenario
+
     mission = _load_config(args, load_scenario, schema=MissionScenario) if args.config else MissionScenario()
     if args.airframe:
         mission.scenario.airframe.name = args.airframe
@@ -459,6 +530,8 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     import json
 
     from aerial_manip.report.mission import run_mission
+    from aerial_manip.studies.mission_summary import HEADLINE
+
     mission = _mission_from_args(args)
     out = _out_dir(args, "mission")
 
@@ -466,13 +539,26 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     # total becomes the end time), an interrupted one stays where it stopped.
     bar = ProgressBar("mission", unit="s", bar_format=SIMULATED_TIME_BAR_FORMAT)
     try:
-        summary = run_mission(mission, out, replay=args.replay, progress=bar, stop=args.stop)
+        summary = run_mission(
+            mission, out, replay=args.replay, progress=bar, stop=args.stop, fig7_ablation=args.fig7_ablation
+        )
         bar.close(complete=not summary["interrupted"])
     finally:
         bar.close()
-    keys = ("completed", "grasped", "pole_extracted", "max_interaction_force_N", "ee_tracking_error_rms_m",
-            "helicopter_position_deviation_rms_m", "cog_deviation_rms_m", "sim_time_s", "wall_time_s",
-            "real_time_factor")
+    keys = (
+        *HEADLINE,
+        "completed",
+        "grasped",
+        "pole_extracted",
+        "max_interaction_force_N",
+        "tcp_servo_error_rms_m",
+        "helicopter_position_deviation_rms_m",
+        "cog_distance_rms_m",
+        "cog_distance_reference",
+        "sim_time_s",
+        "wall_time_s",
+        "real_time_factor",
+    )
     print(json.dumps({k: summary[k] for k in keys}, indent=2))
     print("phases: " + " → ".join(f"{p['name']} ({p['t_start']:.1f} s)" for p in summary["phases"]))
     if summary["interrupted"]:
@@ -489,6 +575,7 @@ def _cmd_mission(args: argparse.Namespace) -> int:
 def _campaign_from_args(args: argparse.Namespace):
     """The campaign file (or the defaults) with the command-line overrides applied."""
     from aerial_manip.studies.campaign import DECOUPLING_VARIANTS, CampaignConfig, load_campaign
+
     config = _load_config(args, load_campaign) if args.config else CampaignConfig()
     if args.runs is not None:
         config.runs = args.runs
@@ -509,9 +596,13 @@ def _campaign_from_args(args: argparse.Namespace):
         # One variant per (variant, level): the level is the variant's own uncertainty.
         offsets = offsets if offsets is not None and len(offsets) > 1 else (offsets or [None]) * len(errors)
         config.variants = {
-            f"{name}@{error:g}": {**overlay, "uncertainty": {
-                "model_error": error, **({} if offset is None else {"fuselage_cog_offset_m": offset})}}
-            for error, offset in zip(errors, offsets) for name, overlay in config.variants.items()}
+            f"{name}@{error:g}": {
+                **overlay,
+                "uncertainty": {"model_error": error, **({} if offset is None else {"fuselage_cog_offset_m": offset})},
+            }
+            for error, offset in zip(errors, offsets)
+            for name, overlay in config.variants.items()
+        }
     else:
         if errors is not None:
             config.uncertainty.model_error = errors[0]
@@ -519,6 +610,8 @@ def _campaign_from_args(args: argparse.Namespace):
             if len(offsets) > 1:
                 raise ConfigError("--cog-offset: several values need as many --model-error levels")
             config.uncertainty.fuselage_cog_offset_m = offsets[0]
+    if args.fig7_ablation is not None:
+        config.fig7_ablation = args.fig7_ablation
     return config.validate()
 
 
@@ -527,6 +620,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
 
     from aerial_manip.report.campaign import write_campaign
     from aerial_manip.studies.campaign import format_variant_table, outcome, run_campaign
+
     config = _campaign_from_args(args)
     bar = ProgressBar("campaign", unit="run")
 
@@ -538,32 +632,52 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         result = run_campaign(config, executor=executor, progress=progress, stop=args.stop)
     write_campaign(result, out)
     summary = result.summary
-    table = {name: dict(success_rate=v["success_rate"], wilson95=v["success_rate_wilson95"], outcomes=v["outcomes"])
-             for name, v in summary["variants"].items()}
+    table = {
+        name: dict(
+            success_rate=v["success_rate"],
+            wilson95=v["success_rate_wilson95"],
+            outcomes=v["outcomes"],
+            paper_checks={
+                check: f"{c['reproduced']}/{c['applicable']} (wilson95 "
+                + ("–" if c["fraction"] is None else f"{c['wilson95'][0]:.2f}–{c['wilson95'][1]:.2f}")
+                + f"; {c['not_applicable']} n/a)"
+                for check, c in v["paper_checks"].items()
+            },
+        )
+        for name, v in summary["variants"].items()
+    }
     print(json.dumps(table, indent=2))
     print(format_variant_table(summary))
-    print(f"{sum(v['runs'] for v in summary['variants'].values())} runs in {summary['wall_time_s']:.0f} s; "
-          f"results in {out}")
+    print(
+        f"{sum(v['runs'] for v in summary['variants'].values())} runs in {summary['wall_time_s']:.0f} s; "
+        f"results in {out}"
+    )
     if summary["interrupted"]:
         not_run = sum(v["not_run"] for v in summary["variants"].values())
-        print(f"{args.prog}: interrupted by {args.stop()}; {not_run} runs not run, the others are in {out}",
-              file=sys.stderr)
+        print(
+            f"{args.prog}: interrupted by {args.stop()}; {not_run} runs not run, the others are in {out}",
+            file=sys.stderr,
+        )
         return _signal_exit_code(args.stop())
     return 0
 
 
 def _cmd_faults(args: argparse.Namespace) -> int:
     from aerial_manip.studies.fault_catalogue import case_names
+
     names = args.cases or case_names()
     unknown = sorted(set(names) - set(case_names()))
     if unknown:
         raise ConfigError(f"faults: unknown case(s) {', '.join(unknown)}; the catalogue has {', '.join(case_names())}")
     from aerial_manip.report.faults import run_fault_cases
+
     out = _out_dir(args, "faults")
 
     def progress(o):
-        print(f"{o['case']}: {o['responses']} safe={o['safe']} as_expected={o['as_expected']} "
-              f"({o['wall_time_s']:.0f} s)", flush=True)
+        print(
+            f"{o['case']}: {o['responses']} safe={o['safe']} as_expected={o['as_expected']} ({o['wall_time_s']:.0f} s)",
+            flush=True,
+        )
 
     outcomes = run_fault_cases(names, out, ci=args.ci, progress=progress)
     print(f"{len(outcomes)} cases; outcomes in {out / 'outcomes.md'}")
@@ -574,6 +688,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from aerial_manip.bench.format import format_bench, format_soak
     from aerial_manip.bench.run import run_bench
     from aerial_manip.bench.soak import run_soak
+
     out = _out_dir(args, "bench")
     if args.soak:
         with ProgressBar("soak", unit="s", bar_format=SIMULATED_TIME_BAR_FORMAT) as bar:
@@ -591,33 +706,48 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def _cmd_docs(args: argparse.Namespace) -> int:
     out = _out_dir(args, "docs")
     from aerial_manip.report.api_docs import build_api_docs
+
     docs = build_api_docs(out)
     for line in docs.warnings:
         print(f"{args.prog}: warning: {line}", file=sys.stderr)
     if docs.missing:
-        print(f"{args.prog}: warning: {len(docs.missing)} public names without a docstring: "
-              + ", ".join(docs.missing), file=sys.stderr)
+        print(
+            f"{args.prog}: warning: {len(docs.missing)} public names without a docstring: " + ", ".join(docs.missing),
+            file=sys.stderr,
+        )
     print(f"wrote {len(docs.files)} files; open {out / 'index.html'}")
     return 0
 
 
 def _add_rotor_arguments(parser) -> None:
-    parser.add_argument("--rotor", choices=ROTOR_MODELS,
-                        help="rotor model: lumped (gyroscope + torque lag) or flapping (tip-path planes)")
-    parser.add_argument("--decoupling-rotor", choices=DECOUPLING_ROTOR_MODELS,
-                        help="the rotor block D inverts: same as --rotor (default), or lumped")
+    parser.add_argument(
+        "--rotor",
+        choices=ROTOR_MODELS,
+        help="rotor model: lumped (gyroscope + torque lag) or flapping (tip-path planes)",
+    )
+    parser.add_argument(
+        "--decoupling-rotor",
+        choices=DECOUPLING_ROTOR_MODELS,
+        help="the rotor block D inverts: same as --rotor (default), or lumped",
+    )
 
 
 def _add_out_arguments(parser, kind: str) -> None:
     parser.add_argument("--out", help=f"output folder, new or empty (default: results/{kind}-TIME)")
-    parser.add_argument("--overwrite", action="store_true",
-                        help="--out may hold a previous run's results: remove the files its manifest.json lists first")
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="--out may hold a previous run's results: remove the files its manifest.json lists first",
+    )
 
 
 def _add_executor_arguments(parser, what: str) -> None:
     parser.add_argument("--workers", type=_int_at_least(1), default=1, help="local worker processes (>= 1)")
-    parser.add_argument("--scheduler", help=f"Dask scheduler address, [tcp://]HOST[:PORT] (runs the {what} there; "
-                                            f"it must answer within {SCHEDULER_TIMEOUT_S:g} s)")
+    parser.add_argument(
+        "--scheduler",
+        help=f"Dask scheduler address, [tcp://]HOST[:PORT] (runs the {what} there; "
+        f"it must answer within {SCHEDULER_TIMEOUT_S:g} s)",
+    )
 
 
 def _command(commands, name: str, help_text: str, run):
@@ -627,25 +757,42 @@ def _command(commands, name: str, help_text: str, run):
 
 
 def _add_hover_command(commands) -> None:
-    hover = _command(commands, "hover", "trim, linearise and simulate a position step of the hovering closed loop",
-                     _cmd_hover)
+    hover = _command(
+        commands, "hover", "trim, linearise and simulate a position step of the hovering closed loop", _cmd_hover
+    )
     hover.add_argument("--config", help="scenario YAML overlay")
     hover.add_argument("--airframe", choices=AIRFRAMES)
     hover.add_argument("--decoupling", choices=DECOUPLINGS, help="block D of Fig. 4")
     _add_rotor_arguments(hover)
-    hover.add_argument("--compensator", action=argparse.BooleanOptionalAction, default=None,
-                       help="compensator C (F/T wrench fed to the rotor torques)")
+    hover.add_argument(
+        "--compensator",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="compensator C (F/T wrench fed to the rotor torques)",
+    )
     hover.add_argument("--kv", type=_positive_float, help="outer velocity gain k_v (1/s, > 0)")
-    hover.add_argument("--coupling", choices=[c for c in COUPLINGS if c != "none"],
-                       help="run the Cartesian impedance arm controller in this coupling mode")
-    hover.add_argument("--ee-target", type=_float_list(count=3),
-                       help="end-effector target x,y,z in W (m; coupling modes)")
-    hover.add_argument("--disturbance", action=argparse.BooleanOptionalAction, default=None,
-                       help="lateral gust + target sway (default: on with --coupling)")
-    hover.add_argument("--turbulence", choices=TURBULENCE_CHOICES,
-                       help="Dryden turbulence and its loads (MIL-F-8785C intensity; default: the config's)")
-    hover.add_argument("--step-m", type=_finite_float, default=None,
-                       help="position step along x (m; default 2, or 0 with --coupling)")
+    hover.add_argument(
+        "--coupling",
+        choices=[c for c in COUPLINGS if c != "none"],
+        help="run the Cartesian impedance arm controller in this coupling mode",
+    )
+    hover.add_argument(
+        "--ee-target", type=_float_list(count=3), help="end-effector target x,y,z in W (m; coupling modes)"
+    )
+    hover.add_argument(
+        "--disturbance",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="lateral gust + target sway (default: on with --coupling)",
+    )
+    hover.add_argument(
+        "--turbulence",
+        choices=TURBULENCE_CHOICES,
+        help="Dryden turbulence and its loads (MIL-F-8785C intensity; default: the config's)",
+    )
+    hover.add_argument(
+        "--step-m", type=_finite_float, default=None, help="position step along x (m; default 2, or 0 with --coupling)"
+    )
     hover.add_argument("--duration", type=_positive_float, default=15.0, help="simulated time (s, > 0)")
     _add_out_arguments(hover, "hover")
 
@@ -657,38 +804,81 @@ def _add_mission_command(commands) -> None:
     mission.add_argument("--coupling", choices=[c for c in COUPLINGS if c != "none"])
     mission.add_argument("--seed", type=_int_at_least(0), help="seed of every sensor's noise (>= 0)")
     mission.add_argument("--duration", type=_positive_float, help="simulated time limit (s, > 0; default 120)")
-    mission.add_argument("--turbulence", choices=TURBULENCE_CHOICES,
-                         help="Dryden turbulence and its loads (MIL-F-8785C intensity; default: the config's)")
-    mission.add_argument("--replay", action=argparse.BooleanOptionalAction, default=True,
-                         help="write replay.html, a Meshcat recording (default: on)")
+    mission.add_argument(
+        "--turbulence",
+        choices=TURBULENCE_CHOICES,
+        help="Dryden turbulence and its loads (MIL-F-8785C intensity; default: the config's)",
+    )
+    mission.add_argument(
+        "--fig7-ablation",
+        action="store_true",
+        help="fly the mission again without the null-space CoG term, for the paper's Fig. 7 check "
+        "(doubles the cost; without it that check is null)",
+    )
+    mission.add_argument(
+        "--replay",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="write replay.html, a Meshcat recording (default: on)",
+    )
     _add_out_arguments(mission, "mission")
 
 
 def _add_campaign_command(commands) -> None:
-    campaign = _command(commands, "campaign",
-                        "Monte-Carlo missions: seeds and sampled uncertainties, success rates (runs.csv)", _cmd_campaign)
+    campaign = _command(
+        commands,
+        "campaign",
+        "Monte-Carlo missions: seeds and sampled uncertainties, success rates (runs.csv)",
+        _cmd_campaign,
+    )
     campaign.add_argument("--config", help="campaign YAML (runs, seed, mission, variants, uncertainty)")
-    campaign.add_argument("--runs", type=_int_at_least(1), help="missions per variant (>= 1; default: the file's, or 100)")
+    campaign.add_argument(
+        "--runs", type=_int_at_least(1), help="missions per variant (>= 1; default: the file's, or 100)"
+    )
     campaign.add_argument("--seed", type=_int_at_least(0), help="the campaign's seed (>= 0; default 0)")
     campaign.add_argument("--duration", type=_positive_float, help="every mission's simulated time limit (s, > 0)")
-    campaign.add_argument("--couplings", type=_choice_list([c for c in COUPLINGS if c != "none"]),
-                          help="variants: comma-separated coupling modes (replaces the file's)")
-    campaign.add_argument("--decouplings", type=_choice_list(ROBUSTNESS_VARIANTS),
-                          help="variants: the paper's sec. IV orientation controllers, comma-separated (D, D_tilde: "
-                               "coupling kinematic; D_with_C: coupling full; replaces the file's)")
-    campaign.add_argument("--model-error", type=_float_list(),
-                          help="relative error of the true bodies' masses, CoMs and inertias (uncertainty.model_error); "
-                               "several, comma-separated: every variant at each level (variants NAME@LEVEL)")
-    campaign.add_argument("--cog-offset", type=_float_list(),
-                          help="the true fuselage CoG's offset, uniform in ± this per axis, m "
-                               "(uncertainty.fuselage_cog_offset_m); one, or one per --model-error level")
+    campaign.add_argument(
+        "--fig7-ablation",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="fly every run again without the null-space CoG term for the paper's Fig. 7 check "
+        "(doubles the cost; default: the file's, or on)",
+    )
+    campaign.add_argument(
+        "--couplings",
+        type=_choice_list([c for c in COUPLINGS if c != "none"]),
+        help="variants: comma-separated coupling modes (replaces the file's)",
+    )
+    campaign.add_argument(
+        "--decouplings",
+        type=_choice_list(ROBUSTNESS_VARIANTS),
+        help="variants: the paper's sec. IV orientation controllers, comma-separated (D, D_tilde: "
+        "coupling kinematic; D_with_C: coupling full; replaces the file's)",
+    )
+    campaign.add_argument(
+        "--model-error",
+        type=_float_list(),
+        help="relative error of the true bodies' masses, CoMs and inertias (uncertainty.model_error); "
+        "several, comma-separated: every variant at each level (variants NAME@LEVEL)",
+    )
+    campaign.add_argument(
+        "--cog-offset",
+        type=_float_list(),
+        help="the true fuselage CoG's offset, uniform in ± this per axis, m "
+        "(uncertainty.fuselage_cog_offset_m); one, or one per --model-error level",
+    )
     _add_executor_arguments(campaign, "missions")
     _add_out_arguments(campaign, "campaign")
 
 
 def _add_faults_command(commands) -> None:
-    faults = _command(commands, "faults", "the fault catalogue: one mission per injected fault, judged against "
-                                          "its expected supervisor responses (outcomes.md)", _cmd_faults)
+    faults = _command(
+        commands,
+        "faults",
+        "the fault catalogue: one mission per injected fault, judged against "
+        "its expected supervisor responses (outcomes.md)",
+        _cmd_faults,
+    )
     faults.add_argument("--ci", action="store_true", help="each case for its short ci_duration_s, as the tests do")
     faults.add_argument("cases", nargs="*", help="case names (default: all)")
     _add_out_arguments(faults, "faults")
@@ -698,8 +888,11 @@ def _add_bench_command(commands) -> None:
     bench = _command(commands, "bench", "speed and memory figures (bench.json)", _cmd_bench)
     bench.add_argument("--quick", action="store_true", help="short runs (for CI)")
     bench.add_argument("--repeat", type=_int_at_least(3), default=3, help="runs per figure, >= 3 (min and median)")
-    bench.add_argument("--soak", action="store_true",
-                       help="only the soak: a 10-minute disturbed hover, bounded, flat memory, bit-identical logs")
+    bench.add_argument(
+        "--soak",
+        action="store_true",
+        help="only the soak: a 10-minute disturbed hover, bounded, flat memory, bit-identical logs",
+    )
     _add_out_arguments(bench, "bench")
 
 
@@ -724,58 +917,103 @@ def _add_analyze_commands(commands) -> None:
         _add_executor_arguments(study, "cases")
         return study
 
-    energy = study_parser("energy", "condition (10): energy flow H between helicopter and arm vs k_v",
-                          _cmd_analyze_energy, scenario=False)
+    energy = study_parser(
+        "energy", "condition (10): energy flow H between helicopter and arm vs k_v", _cmd_analyze_energy, scenario=False
+    )
     energy.add_argument("--duration", type=_positive_float, help="simulated time per run (s, > 0; default 20)")
-    energy.add_argument("--kv-multiples", type=_float_list(positive=True),
-                        help="k_v values as multiples of the eq. (10) bound, comma-separated (> 0)")
-    energy.add_argument("--models", type=_choice_list(PLANAR_MODELS),
-                        help="equations of motion, comma-separated from paper,exact (default: both)")
+    energy.add_argument(
+        "--kv-multiples",
+        type=_float_list(positive=True),
+        help="k_v values as multiples of the eq. (10) bound, comma-separated (> 0)",
+    )
+    energy.add_argument(
+        "--models",
+        type=_choice_list(PLANAR_MODELS),
+        help="equations of motion, comma-separated from paper,exact (default: both)",
+    )
     eigen = study_parser("eigen", "hover eigenvalues per airframe × coupling mode", _cmd_analyze_eigen)
     eigen.add_argument("--airframe", choices=AIRFRAMES)
-    eigen.add_argument("--coupling", choices=COUPLINGS,
-                       help="one coupling mode (default: all; kinematic_yaw and full_yaw on the flettner only)")
+    eigen.add_argument(
+        "--coupling",
+        choices=COUPLINGS,
+        help="one coupling mode (default: all; kinematic_yaw and full_yaw on the flettner only)",
+    )
     eigen.add_argument("--decoupling", choices=DECOUPLINGS, help="block D of Fig. 4 (default D)")
-    eigen.add_argument("--compensator", action=argparse.BooleanOptionalAction, default=None,
-                       help="compensator C (with --coupling none; the other modes decide it)")
+    eigen.add_argument(
+        "--compensator",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="compensator C (with --coupling none; the other modes decide it)",
+    )
     _add_rotor_arguments(eigen)
     sweep = study_parser("sweep", "max real eigenvalue over a gain or bandwidth", _cmd_analyze_sweep)
     sweep.add_argument("--parameter", choices=SWEEP_CHOICES, default="k_v")
-    sweep.add_argument("--map", nargs=4, metavar=("PARAMETER", "LOW", "HIGH", "COUNT"),
-                       help="a second parameter: a 2-D stability map over --parameter × this")
-    sweep.add_argument("--range", type=_finite_float, nargs=3, metavar=("LOW", "HIGH", "COUNT"),
-                       default=[0.2, 8.0, 200])
+    sweep.add_argument(
+        "--map",
+        nargs=4,
+        metavar=("PARAMETER", "LOW", "HIGH", "COUNT"),
+        help="a second parameter: a 2-D stability map over --parameter × this",
+    )
+    sweep.add_argument(
+        "--range", type=_finite_float, nargs=3, metavar=("LOW", "HIGH", "COUNT"), default=[0.2, 8.0, 200]
+    )
     sweep.add_argument("--airframe", choices=AIRFRAMES)
     sweep.add_argument("--decoupling", choices=DECOUPLINGS)
-    robustness = study_parser("robustness", "model error: D, D̃ and D + C, free, holding the pole, arm swing",
-                              _cmd_analyze_robustness)
-    robustness.add_argument("--samples", type=_int_at_least(1), default=20,
-                            help="samples per variant and level (>= 1)")
-    robustness.add_argument("--levels", type=_float_list(), default=[0.0, 0.05, 0.10, 0.15, 0.20],
-                            help="relative errors of the true plant's parameters in [0, 0.5), "
-                                 "comma-separated")
-    robustness.add_argument("--variants", type=_choice_list(ROBUSTNESS_VARIANTS), default=list(ROBUSTNESS_VARIANTS),
-                            help="orientation controllers, comma-separated")
-    robustness.add_argument("--cases", type=_choice_list(ROBUSTNESS_CASES), default=list(ROBUSTNESS_CASES),
-                            help="free hover (a), holding the jammed pole (b), arm swing at rated speed (c)")
-    robustness.add_argument("--damping-threshold", type=_positive_float, default=0.3,
-                            help="attitude damping ratio below which a sample counts as too lightly damped")
-    robustness.add_argument("--arm-control", type=_choice_list(ROBUSTNESS_ARM_CONTROLS),
-                            default=list(ROBUSTNESS_ARM_CONTROLS),
-                            help="the arm held in joint space (hold), or impedance + CoG control (active; the swing "
-                                 "runs held only), comma-separated")
-    robustness.add_argument("--errors", type=_choice_list(ROBUSTNESS_ERRORS), default=list(ROBUSTNESS_ERRORS),
-                            help="model errors applied: inertial (masses, CoMs, inertias), cog (the fuselage CoG off "
-                                 "the shaft, ±0.2 m per unit level), rotor_momentum, rotor_lag; comma-separated")
+    robustness = study_parser(
+        "robustness", "model error: D, D̃ and D + C, free, holding the pole, arm swing", _cmd_analyze_robustness
+    )
+    robustness.add_argument("--samples", type=_int_at_least(1), default=20, help="samples per variant and level (>= 1)")
+    robustness.add_argument(
+        "--levels",
+        type=_float_list(),
+        default=[0.0, 0.05, 0.10, 0.15, 0.20],
+        help="relative errors of the true plant's parameters in [0, 0.5), comma-separated",
+    )
+    robustness.add_argument(
+        "--variants",
+        type=_choice_list(ROBUSTNESS_VARIANTS),
+        default=list(ROBUSTNESS_VARIANTS),
+        help="orientation controllers, comma-separated",
+    )
+    robustness.add_argument(
+        "--cases",
+        type=_choice_list(ROBUSTNESS_CASES),
+        default=list(ROBUSTNESS_CASES),
+        help="free hover (a), holding the jammed pole (b), arm swing at rated speed (c)",
+    )
+    robustness.add_argument(
+        "--damping-threshold",
+        type=_positive_float,
+        default=0.3,
+        help="attitude damping ratio below which a sample counts as too lightly damped",
+    )
+    robustness.add_argument(
+        "--arm-control",
+        type=_choice_list(ROBUSTNESS_ARM_CONTROLS),
+        default=list(ROBUSTNESS_ARM_CONTROLS),
+        help="the arm held in joint space (hold), or impedance + CoG control (active; the swing "
+        "runs held only), comma-separated",
+    )
+    robustness.add_argument(
+        "--errors",
+        type=_choice_list(ROBUSTNESS_ERRORS),
+        default=list(ROBUSTNESS_ERRORS),
+        help="model errors applied: inertial (masses, CoMs, inertias), cog (the fuselage CoG off "
+        "the shaft, ±0.2 m per unit level), rotor_momentum, rotor_lag; comma-separated",
+    )
     robustness.add_argument("--seed", type=_int_at_least(0), default=1, help="seed of the errors (>= 0)")
     robustness.add_argument("--airframe", choices=AIRFRAMES)
-    nees = study_parser("nees", "navigation filter consistency: average NEES of Monte-Carlo hovers, χ² interval",
-                        _cmd_analyze_nees)
+    nees = study_parser(
+        "nees", "navigation filter consistency: average NEES of Monte-Carlo hovers, χ² interval", _cmd_analyze_nees
+    )
     nees.add_argument("--runs", type=_int_at_least(2), default=24, help="runs, each its own sensor seed (>= 2)")
     nees.add_argument("--duration", type=_positive_float, default=30.0, help="simulated time per run (s, > 0)")
     nees.add_argument("--seed", type=_int_at_least(0), default=0, help="seed of the ensemble (>= 0)")
-    nees.add_argument("--white-tuning", action="store_true",
-                      help="fuse the AHRS's and GPS's correlated errors as white noise (the naive filter)")
+    nees.add_argument(
+        "--white-tuning",
+        action="store_true",
+        help="fuse the AHRS's and GPS's correlated errors as white noise (the naive filter)",
+    )
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -784,10 +1022,12 @@ def make_parser() -> argparse.ArgumentParser:
         prog="aerial-manip",
         description="Model, simulate and analyse a helicopter carrying a 7-DoF LWR arm.",
         epilog="Bad input: one line on stderr naming the option or field, exit code 2. SIGINT/SIGTERM: a "
-               "mission or campaign stops and writes what it has (exit 130/143).")
+        "mission or campaign stops and writes what it has (exit 130/143).",
+    )
     commands = parser.add_subparsers(dest="command", required=True)
-    diagrams = _command(commands, "diagrams", "draw every named diagram configuration of diagrams/ as SVG",
-                        _cmd_diagrams)
+    diagrams = _command(
+        commands, "diagrams", "draw every named diagram configuration of diagrams/ as SVG", _cmd_diagrams
+    )
     diagrams.add_argument("--out", default="diagrams", help="output folder (default: diagrams; SVGs replaced by name)")
     _add_hover_command(commands)
     _add_mission_command(commands)
@@ -857,8 +1097,10 @@ def main(argv: list[str] | None = None) -> int:
             status = "interrupted"
             name = interruption.reason() or "SIGINT"
             out = getattr(args, "out_dir", None)
-            print(f"{args.prog}: interrupted by {name}" + (f"; the files written so far are in {out}" if out else ""),
-                  file=sys.stderr)
+            print(
+                f"{args.prog}: interrupted by {name}" + (f"; the files written so far are in {out}" if out else ""),
+                file=sys.stderr,
+            )
             return _signal_exit_code(name)
         except OSError as error:  # writing the results (the folder was checked first: a full disk, say)
             where = f"{error.filename}: " if error.filename else ""

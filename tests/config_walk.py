@@ -6,6 +6,7 @@ a field added to a config dataclass is found here without anyone listing it.
 """
 
 import dataclasses
+import types
 import typing
 
 from aerial_manip.core.config import Scenario
@@ -15,8 +16,14 @@ from aerial_manip.studies.energy import EnergyStudyConfig
 from aerial_manip.studies.robustness import RobustnessConfig
 
 # Every schema of a configuration file or study, by name.
-SCHEMAS = {"scenario": Scenario, "mission": MissionScenario, "campaign": CampaignConfig,
-           "uncertainty": UncertaintyConfig, "energy": EnergyStudyConfig, "robustness": RobustnessConfig}
+SCHEMAS = {
+    "scenario": Scenario,
+    "mission": MissionScenario,
+    "campaign": CampaignConfig,
+    "uncertainty": UncertaintyConfig,
+    "energy": EnergyStudyConfig,
+    "robustness": RobustnessConfig,
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,7 +48,8 @@ def leaves(instance, path: tuple[str, ...] = ()) -> list[Leaf]:
     found = []
     for item in dataclasses.fields(instance):
         value, hint = getattr(instance, item.name), hints[item.name]
-        nullable = typing.get_origin(hint) is typing.Union and type(None) in typing.get_args(hint)
+        # Optional[X] is a typing.Union, X | None a types.UnionType.
+        nullable = typing.get_origin(hint) in (typing.Union, types.UnionType) and type(None) in typing.get_args(hint)
         if nullable:
             hint = next(a for a in typing.get_args(hint) if a is not type(None))
         if dataclasses.is_dataclass(hint) and value is not None:
@@ -53,6 +61,7 @@ def leaves(instance, path: tuple[str, ...] = ()) -> list[Leaf]:
 
 def document(instance) -> dict:
     """``instance`` as plain YAML data: every field, sections as mappings, tuples as lists."""
+
     def plain(value):
         if dataclasses.is_dataclass(value):
             return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
@@ -61,6 +70,7 @@ def document(instance) -> dict:
         if isinstance(value, dict):
             return {k: plain(v) for k, v in value.items()}
         return value
+
     return plain(instance)
 
 

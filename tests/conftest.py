@@ -19,6 +19,7 @@ def process_pool():
     results on a pool as serially (starting one costs seconds: each worker imports Drake and
     the package)."""
     from aerial_manip.core.parallel import make_executor
+
     with make_executor("process", max_workers=2) as pool:
         yield pool
 
@@ -35,6 +36,7 @@ def default_mission_run(tmp_path_factory):
     users: test_mission checks the run, notebook 05 displays it."""
     from aerial_manip.loops.mission.scenario import MissionScenario
     from aerial_manip.report.mission import run_mission
+
     out = tmp_path_factory.mktemp("default_mission")
     return run_mission(MissionScenario(), out, replay=False), out
 
@@ -42,6 +44,7 @@ def default_mission_run(tmp_path_factory):
 def scenario_for(airframe_name: str, **overlay) -> Scenario:
     """The default scenario on ``airframe_name`` with top-level sections overlaid."""
     import yaml
+
     data = {"airframe": {"name": airframe_name}}
     for key, value in overlay.items():
         data.setdefault(key, {})
@@ -58,6 +61,7 @@ def assert_matrix_close(actual, desired, *, rtol: float) -> None:
     to come out below atol, whereas rounding leaves it at a few eps times the matrix's size
     — how many eps depends on the CPU's summation order and fused multiply-adds."""
     import numpy as np
+
     actual, desired = np.asarray(actual, dtype=float), np.asarray(desired, dtype=float)
     error, size = np.linalg.norm(actual - desired, 2), np.linalg.norm(desired, 2)
     assert error <= rtol * size, f"‖actual − desired‖₂ = {error:.3g} > {rtol:g}·‖desired‖₂ = {rtol * size:.3g}"

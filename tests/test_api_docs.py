@@ -11,6 +11,10 @@ pytest.importorskip("pdoc")
 
 from aerial_manip.report.api_docs import build_api_docs  # noqa: E402
 
+# Under pytest-xdist (--dist loadgroup) the module's tests run on one worker: the module
+# fixture `docs` is built once, not once per worker that runs one of its tests.
+pytestmark = pytest.mark.xdist_group("api_docs")
+
 
 @pytest.fixture(scope="module")
 def docs(tmp_path_factory):
@@ -22,6 +26,7 @@ def docs(tmp_path_factory):
 def test_every_module_has_a_page(docs):
     out, result = docs
     import pdoc.extract
+
     modules = list(pdoc.extract.walk_specs(["aerial_manip"]))
     assert "aerial_manip.cli" in modules and "aerial_manip.__main__" not in modules
     for name in modules:
@@ -49,7 +54,8 @@ def toy_package(tmp_path, monkeypatch):
     root = tmp_path / "toy_pkg"
     root.mkdir()
     (root / "__init__.py").write_text('"""A toy package."""\n')
-    (root / "good.py").write_text(textwrap.dedent('''\
+    (root / "good.py").write_text(
+        textwrap.dedent('''\
         """Documented."""
 
 
@@ -59,8 +65,10 @@ def toy_package(tmp_path, monkeypatch):
 
         def _private():
             pass
-        '''))
-    (root / "bad.py").write_text(textwrap.dedent('''\
+        ''')
+    )
+    (root / "bad.py").write_text(
+        textwrap.dedent('''\
         """.. include:: no_such_file.md"""
 
 
@@ -73,7 +81,8 @@ def toy_package(tmp_path, monkeypatch):
 
             def method(self):
                 pass
-        '''))
+        ''')
+    )
     monkeypatch.syspath_prepend(str(tmp_path))
     yield "toy_pkg"
     for name in [m for m in sys.modules if m == "toy_pkg" or m.startswith("toy_pkg.")]:

@@ -12,7 +12,7 @@ from aerial_manip.core.config import Scenario
 from aerial_manip.loops.hover.diagram import discrete_context, make_hover_diagram
 from aerial_manip.loops.hover.simulate import simulate_hover
 from aerial_manip.loops.hover.trim import trim_and_linearize
-from aerial_manip.loops.mission.diagram import mission_scenario
+from aerial_manip.loops.mission.diagram import flown_scenario
 from aerial_manip.loops.mission.scenario import MissionScenario
 
 # Over 1 s after a (0.5, 0.5, 0.2) m position step, the discrete hover at 1 ms (semi-
@@ -31,9 +31,10 @@ def test_discrete_hover_agrees_with_the_continuous_one_over_1s():
     discrete = make_hover_diagram(scenario, time_step=0.001)
     context = discrete_context(discrete, continuous, trim.context)
     # The carried-over state is the trim's, the rotor lags included.
-    np.testing.assert_array_equal(discrete.helicopter.rotor.generated(discrete.helicopter.rotor.GetMyContextFromRoot(
-        context)), continuous.helicopter.rotor.generated(continuous.helicopter.rotor.GetMyContextFromRoot(
-            trim.context)))
+    np.testing.assert_array_equal(
+        discrete.helicopter.rotor.generated(discrete.helicopter.rotor.GetMyContextFromRoot(context)),
+        continuous.helicopter.rotor.generated(continuous.helicopter.rotor.GetMyContextFromRoot(trim.context)),
+    )
     step = np.array([0.5, 0.5, 0.2])
     a = simulate_hover(continuous, trim.context, 1.0, position_target=step, config=CONTINUOUS)
     b = simulate_hover(discrete, context, 1.0, position_target=step)
@@ -46,7 +47,7 @@ def test_discrete_hover_agrees_with_the_continuous_one_over_1s():
 
 
 def test_reference_workload_holds_its_initial_state():
-    diagram, am = reference_diagram(mission_scenario(MissionScenario().validate()), 0.001)
+    diagram, am = reference_diagram(flown_scenario(MissionScenario().validate()), 0.001)
     simulator = Simulator(diagram)
     start = am.plant.GetPositionsAndVelocities(am.plant.GetMyContextFromRoot(simulator.get_context()))
     simulator.AdvanceTo(0.2)
@@ -70,8 +71,18 @@ def test_mission_step_costs_split_the_plain_run_among_the_systems():
     np.testing.assert_allclose(sum(shares.values()), costs["plain_us_per_ms"], rtol=1e-9)
     assert all(value >= 0.0 for value in shares.values())
     # Every 1 kHz Python system is charged something, and Drake's own part is there.
-    for name in ("drake_and_dispatch", "arm.impedance_controller", "helicopter.rotor", "environment.pole_jam",
-                 "sensors.navigation_filter"):
+    for name in (
+        "drake_and_dispatch",
+        "arm.impedance_controller",
+        "helicopter.rotor",
+        "environment.pole_jam",
+        "sensors.navigation_filter",
+    ):
         assert shares.get(name, 0.0) > 0.0, name
     assert costs["profiled_us_per_ms"] > 0.0
     assert format_step_costs(costs)[0].startswith("mission cost by system over 0.2 s")
+    # At least the 1 kHz work enters Python every 1 ms step: the rotor's lag update and its
+    # force on the fuselage, the jam's update and its force, the impedance controller's
+    # step, the F/T and the joint sensors' samples (7); each of them reads an input.
+    assert costs["python_callbacks_per_step"] >= 7.0 and costs["python_reentries_per_step"] >= 7.0, costs
+    assert "calls from Drake into Python" in format_step_costs(costs)[-1]

@@ -15,8 +15,25 @@ from aerial_manip.studies.sweeps import hover_eigenvalues, with_parameter
 
 def test_hover_command_writes_summary(tmp_path):
     out = tmp_path / "hover"
-    assert main(["hover", "--airframe", "flettner", "--decoupling", "D", "--compensator",
-                 "--step-m", "1.0", "--duration", "1.5", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "hover",
+                "--airframe",
+                "flettner",
+                "--decoupling",
+                "D",
+                "--compensator",
+                "--step-m",
+                "1.0",
+                "--duration",
+                "1.5",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     summary = json.loads((out / "summary.json").read_text())
     assert summary["airframe"] == "flettner" and summary["compensator"] is True
     assert summary["equilibrium_residual"] <= 1e-9
@@ -29,8 +46,24 @@ def test_hover_command_with_the_flapping_rotor(tmp_path, airframe):
     out = tmp_path / "hover"
     # No step: the first second of a step costs 5-15 s of integration here; the trim,
     # eigenvalues, cross-coupling and the run are the command's all the same.
-    assert main(["hover", "--airframe", airframe, "--rotor", "flapping", "--step-m", "0", "--duration", "1",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "hover",
+                "--airframe",
+                airframe,
+                "--rotor",
+                "flapping",
+                "--step-m",
+                "0",
+                "--duration",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     summary = json.loads((out / "summary.json").read_text())
     assert summary["rotor_model"] == "flapping" and summary["decoupling_rotor_model"] == "same"
     assert summary["equilibrium_residual"] <= 1e-9 and summary["max_real_part"] < 0
@@ -38,8 +71,24 @@ def test_hover_command_with_the_flapping_rotor(tmp_path, airframe):
 
 
 def test_eigen_command_prints_the_phase_cycle_of_the_flapping_rotor(tmp_path, capsys):
-    assert main(["analyze", "eigen", "--airframe", "main_tail", "--coupling", "none", "--rotor", "flapping",
-                 "--no-compensator", "--out", str(tmp_path)]) == 0
+    assert (
+        main(
+            [
+                "analyze",
+                "eigen",
+                "--airframe",
+                "main_tail",
+                "--coupling",
+                "none",
+                "--rotor",
+                "flapping",
+                "--no-compensator",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
     printed = capsys.readouterr().out
     assert "rotor: flapping; block D inverts the flapping rotor" in printed
     assert "phase-cycle mode λ = " in printed
@@ -77,14 +126,18 @@ def test_turbulence_option_and_files_select_it_for_hover_and_mission(tmp_path):
     for argv, enabled, intensity in cases:
         turbulence = _scenario_from_args(parser.parse_args(argv)).turbulence
         assert (turbulence.enabled, turbulence.intensity) == (enabled, intensity), argv
-    for argv, enabled, intensity in [(["mission"], False, "light"),
-                                     (["mission", "--turbulence", "light"], True, "light"),
-                                     (["mission", "--config", str(mission_file)], True, "moderate"),
-                                     (["mission", "--config", str(mission_file), "--turbulence", "off"], False,
-                                      "moderate")]:
+    for argv, enabled, intensity in [
+        (["mission"], False, "light"),
+        (["mission", "--turbulence", "light"], True, "light"),
+        (["mission", "--config", str(mission_file)], True, "moderate"),
+        (["mission", "--config", str(mission_file), "--turbulence", "off"], False, "moderate"),
+    ]:
         turbulence = _mission_from_args(parser.parse_args(argv)).scenario.turbulence
         assert (turbulence.enabled, turbulence.intensity) == (enabled, intensity), argv
-    for argv in (["hover", "--turbulence", "moderate"], ["hover", "--config", str(hover_file), "--turbulence", "severe"]):
+    for argv in (
+        ["hover", "--turbulence", "moderate"],
+        ["hover", "--config", str(hover_file), "--turbulence", "severe"],
+    ):
         with pytest.raises(ConfigError, match=r"turbulence\.intensity: gives a mean wind of \d+\.\d+ m/s"):
             _scenario_from_args(parser.parse_args(argv))
 
@@ -108,8 +161,18 @@ def test_analyze_commands_write_summaries(tmp_path):
         "energy": ["analyze", "energy", "--duration", "4", "--kv-multiples", "0.5,2"],
         "eigen": ["analyze", "eigen", "--airframe", "main_tail", "--coupling", "none"],
         "sweep": ["analyze", "sweep", "--parameter", "k_v", "--range", "0.5", "3", "5"],
-        "robustness": ["analyze", "robustness", "--samples", "1", "--levels", "0.05", "--variants", "D_with_C",
-                       "--cases", "pole,swing"],
+        "robustness": [
+            "analyze",
+            "robustness",
+            "--samples",
+            "1",
+            "--levels",
+            "0.05",
+            "--variants",
+            "D_with_C",
+            "--cases",
+            "pole,swing",
+        ],
     }
     for name, argv in runs.items():
         assert main(argv + ["--out", str(tmp_path / name)]) == 0, name
@@ -119,10 +182,10 @@ def test_analyze_commands_write_summaries(tmp_path):
     assert energy["v_max"] == [1.0, 2.0] and energy["models"] == ["paper", "exact"]
     np.testing.assert_allclose(energy["kv_bound"], [9.81 / np.sqrt(2.0), 9.81 / (2.0 * np.sqrt(2.0))], rtol=1e-12)
     assert [(r["model"], r["v_max"], r["k_v_over_bound"]) for r in energy["runs"]] == [
-        (model, v_max, multiple) for model in ("paper", "exact") for v_max in (1.0, 2.0) for multiple in (0.5, 2.0)]
+        (model, v_max, multiple) for model in ("paper", "exact") for v_max in (1.0, 2.0) for multiple in (0.5, 2.0)
+    ]
     for run in energy["runs"]:
-        np.testing.assert_allclose(run["k_v"], run["k_v_over_bound"] * 9.81 / (run["v_max"] * np.sqrt(2.0)),
-                                   rtol=1e-12)
+        np.testing.assert_allclose(run["k_v"], run["k_v_over_bound"] * 9.81 / (run["v_max"] * np.sqrt(2.0)), rtol=1e-12)
         assert run["diverged"] or run["final_time"] == pytest.approx(4.0, abs=1e-9), run
     # sweep k_v: the values asked for, and the affine shortcut (kv_eigenvalues: two
     # linearisations) equal to a full re-trim and re-linearisation at the first of them.
@@ -138,8 +201,9 @@ def test_analyze_commands_write_summaries(tmp_path):
     pole, swing = (hold[case]["0.05"] for case in ("pole", "swing"))
     assert "swing" not in active  # the swing drives the joint hold
     for summary in (pole, active["pole"]["0.05"]):
-        assert {"stable", "above_threshold", "median_fuselage_mode_damping", "least_damped_state",
-                "samples"} <= set(summary)
+        assert {"stable", "above_threshold", "median_fuselage_mode_damping", "least_damped_state", "samples"} <= set(
+            summary
+        )
         sample = summary["samples"][0]
         # The followed mode and how well it continues the nominal one (1: the same shape).
         assert sample["trimmed"] and 0.0 < sample["fuselage_mode_mac"] <= 1.0 + 1e-12
@@ -161,8 +225,10 @@ def test_analyze_rejects_bad_input(capsys, tmp_path):
     assert main(["analyze", "sweep", "--range", "3", "1", "5", "--out", str(tmp_path)]) == 2
     assert "--range" in capsys.readouterr().err
     # The parser's checks are in test_cli_errors.py; these reach the study's own validation.
-    for argv, message in ((["--levels", "0.9"], "robustness.levels: each level must be in [0, 0.5), got 0.9"),
-                          (["--damping-threshold", "1.5"], "robustness.damping_threshold: must be in (0, 1), got 1.5")):
+    for argv, message in (
+        (["--levels", "0.9"], "robustness.levels: each level must be in [0, 0.5), got 0.9"),
+        (["--damping-threshold", "1.5"], "robustness.damping_threshold: must be in (0, 1), got 1.5"),
+    ):
         assert main(["analyze", "robustness", *argv, "--out", str(tmp_path / "r")]) == 2, argv
         err = capsys.readouterr().err
         assert message in err and len(err.strip().splitlines()) == 1, err
@@ -178,15 +244,25 @@ def test_bench_quick_writes_its_figures(tmp_path):
     as they are defined from the timings; the workloads' sizes; the cross-checks' agreement,
     MuJoCo's included (a test dependency: required here, not skipped)."""
     import mujoco as mujoco_module  # a test dependency (pip install '.[test]'): its absence fails here
+
     assert main(["bench", "--quick", "--repeat", "3", "--out", str(tmp_path)]) == 0
     bench = json.loads((tmp_path / "bench.json").read_text())
     assert bench["quick"] is True and bench["repeat"] == 3
-    for key in ("hover_rtf", "mission_rtf", "mission_wall_s", "linearize_ms", "hover_rtf_coupling_full",
-                "linearize_ms_coupling_full"):
+    for key in (
+        "hover_rtf",
+        "mission_rtf",
+        "mission_wall_s",
+        "linearize_ms",
+        "hover_rtf_coupling_full",
+        "linearize_ms_coupling_full",
+    ):
         _stats_of_runs(bench[key], 3)
-    assert (bench["hover_seconds"], bench["linearize_states"], bench["kv_sweep_s"]["points"]) == (2.0, 30, 20)
+    assert (bench["hover_seconds"], bench["linearize_states"], bench["kv_sweep_s"]["points"]) == (0.5, 30, 4)
+    assert bench["mission_seconds"] == 0.5
     kv = bench["kv_sweep_s"]
     _stats_of_runs(kv["serial"], 3), _stats_of_runs(kv["process_pool"], 3)
+    # The quick bench times the sweep on one pool, started (and timed) before.
+    assert kv["pool_started_per_run"] is False and kv["pool_start_s"] > 0
     assert kv["speedup"] == kv["serial"]["median"] / kv["process_pool"]["median"]
     for airframe in ("main_tail", "flettner"):
         for plant in ("discrete_1ms", "continuous_rk2_1ms"):
@@ -198,23 +274,36 @@ def test_bench_quick_writes_its_figures(tmp_path):
     _stats_of_runs(replay["wall_s_without"], 3), _stats_of_runs(replay["wall_s_with"], 3)
     assert replay["replay_overhead"] == replay["wall_s_with"]["median"] / replay["wall_s_without"]["median"] - 1
     # The default hover integrator (fixed RK2, 5 ms) after the 0.5 m step, against RK5 at
-    # 1e-10 over 1 s: within 1 mm and 1 mrad (it is ~1e-5 m; the soak's discrete 5 ms, 5e-4 m).
+    # 1e-10 over 0.3 s: within 1 mm and 1 mrad (it is ~1e-6 m, 1e-5 rad; the soak's discrete
+    # 5 ms, 5e-4 m).
     accuracy = bench["hover_accuracy"]
-    assert accuracy["horizon_s"] == 1.0
+    assert accuracy["horizon_s"] == 0.3
     assert 0 < accuracy["max_position_dev_m"] < 1e-3 and 0 < accuracy["max_attitude_dev_rad"] < 1e-3, accuracy
+    crossing = bench["python_crossing"]
+    assert crossing["count"] == 10 and crossing["crossing_us"] > 0 and crossing["reference_step_us"] > 0, crossing
+    floor = crossing["reference_step_us"] / (
+        crossing["reference_step_us"] + crossing["mission_callbacks_per_step"] * crossing["crossing_us"]
+    )
+    assert crossing["mission_floor_over_reference"] == floor and bench["mission_over_reference"] < floor
+    fixed = bench["mission_fixed_cost"]
+    _stats_of_runs(fixed["build_s"], 3), _stats_of_runs(fixed["summary_s"], 3)
+    assert all(fixed[k] > 0 for k in ("import_s", "first_build_s", "first_step_s")), fixed
     costs = bench["mission_step_costs"]
-    assert costs["horizon_s"] == 2.0
+    assert costs["horizon_s"] == 0.5
     np.testing.assert_allclose(sum(costs["us_per_ms"].values()), costs["plain_us_per_ms"], rtol=1e-9)
     assert "soak" not in bench and "hover_integrators" not in bench  # full bench only
     planar = bench["scipy_planar"]
+    assert planar["horizon_s"] == 1.0
     assert planar["max_dev_overall"] < 1e-8 and all(r > 0 for r in planar["drake_over_scipy"].values())
     # MuJoCo: the same plant to 1e-6 over a motion that is not small, both airframes' mass matrices.
     mujoco = bench["mujoco"]
     assert "skipped" not in mujoco and mujoco["mujoco_version"] == mujoco_module.__version__
     open_loop = mujoco["open_loop"]
-    assert open_loop["duration_s"] == 1.0
-    assert max(open_loop[k] for k in ("arm_q_max_dev_rad", "fuselage_position_max_dev_m",
-                                      "fuselage_rotation_max_dev_rad")) < 1e-6, open_loop
+    assert open_loop["duration_s"] == 0.5 and mujoco["closed_loop"]["duration_s"] == 0.5
+    assert (
+        max(open_loop[k] for k in ("arm_q_max_dev_rad", "fuselage_position_max_dev_m", "fuselage_rotation_max_dev_rad"))
+        < 1e-6
+    ), open_loop
     assert open_loop["arm_q_range_rad"] > 1e-2 and open_loop["fuselage_displacement_m"] > 1e-3, open_loop
     for airframe in ("main_tail", "flettner"):
         agreement = mujoco["mass_matrix"][airframe]
@@ -225,14 +314,36 @@ def test_bench_quick_writes_its_figures(tmp_path):
     assert bench["versions"]["drake"] == version("drake") and bench["versions"]["numpy"] == np.__version__
     assert bench["versions"]["mujoco"] == mujoco_module.__version__ and bench["cpu_count"] == os.cpu_count()
     printed = format_bench(bench)  # the table prints from the file's figures
-    assert f"MuJoCo {mujoco_module.__version__} open loop (1 s)" in printed and "skipped" not in printed
+    assert f"MuJoCo {mujoco_module.__version__} open loop (0.5 s)" in printed and "skipped" not in printed
 
 
 def test_analyze_sweep_map_and_arm_configuration(tmp_path):
-    assert main(["analyze", "sweep", "--parameter", "q2", "--range", "0.3", "0.9", "2", "--out",
-                 str(tmp_path / "q2")]) == 0
-    assert main(["analyze", "sweep", "--parameter", "k_u", "--range", "15", "30", "2",
-                 "--map", "k_q", "4", "8", "2", "--out", str(tmp_path / "map")]) == 0
+    assert (
+        main(["analyze", "sweep", "--parameter", "q2", "--range", "0.3", "0.9", "2", "--out", str(tmp_path / "q2")])
+        == 0
+    )
+    assert (
+        main(
+            [
+                "analyze",
+                "sweep",
+                "--parameter",
+                "k_u",
+                "--range",
+                "15",
+                "30",
+                "2",
+                "--map",
+                "k_q",
+                "4",
+                "8",
+                "2",
+                "--out",
+                str(tmp_path / "map"),
+            ]
+        )
+        == 0
+    )
     assert (tmp_path / "map" / "stability_map.png").is_file()
     grid = json.loads((tmp_path / "map" / "summary.json").read_text())
     assert len(grid["max_real_part"]) == 2 and len(grid["max_real_part"][0]) == 2

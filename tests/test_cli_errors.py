@@ -30,14 +30,38 @@ from aerial_manip.report.results import MANIFEST_NAME
 
 # Commands by their words on the command line; which of them read a scenario file, write
 # a results folder, or run on an executor.
-COMMANDS = {("diagrams",), ("hover",), ("mission",), ("campaign",), ("faults",), ("bench",), ("docs",),
-            ("analyze", "energy"), ("analyze", "eigen"), ("analyze", "sweep"), ("analyze", "robustness"),
-            ("analyze", "nees")}
-WITH_CONFIG = [("hover",), ("mission",), ("campaign",), ("analyze", "eigen"), ("analyze", "sweep"),
-               ("analyze", "robustness"), ("analyze", "nees")]
+COMMANDS = {
+    ("diagrams",),
+    ("hover",),
+    ("mission",),
+    ("campaign",),
+    ("faults",),
+    ("bench",),
+    ("docs",),
+    ("analyze", "energy"),
+    ("analyze", "eigen"),
+    ("analyze", "sweep"),
+    ("analyze", "robustness"),
+    ("analyze", "nees"),
+}
+WITH_CONFIG = [
+    ("hover",),
+    ("mission",),
+    ("campaign",),
+    ("analyze", "eigen"),
+    ("analyze", "sweep"),
+    ("analyze", "robustness"),
+    ("analyze", "nees"),
+]
 WITH_RUN_OUT = sorted(c for c in COMMANDS if c != ("diagrams",))  # sorted: every xdist worker collects the same order
-WITH_EXECUTOR = [("campaign",), ("analyze", "energy"), ("analyze", "eigen"), ("analyze", "sweep"),
-                 ("analyze", "robustness"), ("analyze", "nees")]
+WITH_EXECUTOR = [
+    ("campaign",),
+    ("analyze", "energy"),
+    ("analyze", "eigen"),
+    ("analyze", "sweep"),
+    ("analyze", "robustness"),
+    ("analyze", "nees"),
+]
 # Options with no bad value to give (help is not an input).
 NO_BAD_VALUE = {"-h": "prints the help", "--help": "prints the help"}
 
@@ -75,12 +99,23 @@ def _free_port() -> int:
 def files(tmp_path_factory):
     """Bad files and folders, by name."""
     root = tmp_path_factory.mktemp("bad")
-    paths = {"missing": root / "missing.yaml", "folder": root / "a_folder", "binary": root / "binary.yaml",
-             "latin1": root / "latin1.yaml", "malformed": root / "malformed.yaml", "list": root / "list.yaml",
-             "unknown_key": root / "unknown.yaml", "payload": root / "payload.yaml", "rates": root / "rates.yaml",
-             "sensor_rate": root / "sensor_rate.yaml", "yaw_main_tail": root / "yaw.yaml",
-             "runs": root / "runs.yaml", "a_file": root / "a_file.txt", "full": root / "full",
-             "previous_run": root / "previous"}
+    paths = {
+        "missing": root / "missing.yaml",
+        "folder": root / "a_folder",
+        "binary": root / "binary.yaml",
+        "latin1": root / "latin1.yaml",
+        "malformed": root / "malformed.yaml",
+        "list": root / "list.yaml",
+        "unknown_key": root / "unknown.yaml",
+        "payload": root / "payload.yaml",
+        "rates": root / "rates.yaml",
+        "sensor_rate": root / "sensor_rate.yaml",
+        "yaw_main_tail": root / "yaw.yaml",
+        "runs": root / "runs.yaml",
+        "a_file": root / "a_file.txt",
+        "full": root / "full",
+        "previous_run": root / "previous",
+    }
     paths["folder"].mkdir()
     paths["binary"].write_bytes(b"\x7fELF\x02\x01\x01\x00\x00\x00\x00")
     paths["latin1"].write_bytes("airframe: {name: caf\u00e9}\n".encode("latin-1"))
@@ -97,8 +132,9 @@ def files(tmp_path_factory):
     (paths["full"] / "notes.txt").write_text("someone's file\n")
     paths["previous_run"].mkdir()
     (paths["previous_run"] / "summary.json").write_text("{}\n")
-    (paths["previous_run"] / MANIFEST_NAME).write_text(json.dumps({"argv": [], "status": "completed",
-                                                                    "files": ["summary.json"]}))
+    (paths["previous_run"] / MANIFEST_NAME).write_text(
+        json.dumps({"argv": [], "status": "completed", "files": ["summary.json"]})
+    )
     return {name: str(path) for name, path in paths.items()}
 
 
@@ -107,8 +143,14 @@ def _cases():
     ``files``, {PORT} a port where nothing listens, {SILENT} one that never answers."""
     cases = []
     # Every file argument: missing, a folder, unreadable, binary, not UTF-8, not YAML, not a mapping.
-    file_errors = [("missing", "no such file"), ("folder", "is a folder"), ("binary", "not a text file"),
-                   ("latin1", "not UTF-8"), ("malformed", "malformed YAML at line"), ("list", "expected a mapping")]
+    file_errors = [
+        ("missing", "no such file"),
+        ("folder", "is a folder"),
+        ("binary", "not a text file"),
+        ("latin1", "not UTF-8"),
+        ("malformed", "malformed YAML at line"),
+        ("list", "expected a mapping"),
+    ]
     for command in WITH_CONFIG:
         for name, text in file_errors:
             cases.append((command, ["--config", "{%s}" % name], (f"--config {{{name}}}: ", text)))
@@ -133,15 +175,25 @@ def _cases():
         cases.append((command, ["--overwrite=yes"], "--overwrite: ignored explicit argument"))
     # Every executor: counts, an unreachable or malformed scheduler, both at once.
     for command in WITH_EXECUTOR:
-        cases += [(command, ["--workers", "-2"], "argument --workers: expected an integer >= 1, got '-2'"),
-                  (command, ["--workers", "0"], "argument --workers: expected an integer >= 1"),
-                  (command, ["--workers", "two"], "argument --workers: expected an integer"),
-                  (command, ["--scheduler", "tcp://127.0.0.1:{PORT}"],
-                   "--scheduler: no Dask scheduler answered at tcp://127.0.0.1:{PORT} within 3 s"),
-                  (command, ["--scheduler", "tcp://localhost:port"], "--scheduler: expected [tcp://]HOST[:PORT]"),
-                  (command, ["--workers", "2", "--scheduler", "tcp://127.0.0.1:{PORT}"], "--workers: runs on this")]
-    cases.append((("campaign",), ["--scheduler", "tcp://127.0.0.1:{SILENT}"],
-                  "--scheduler: no Dask scheduler answered at tcp://127.0.0.1:{SILENT} within 3 s (it accepts"))
+        cases += [
+            (command, ["--workers", "-2"], "argument --workers: expected an integer >= 1, got '-2'"),
+            (command, ["--workers", "0"], "argument --workers: expected an integer >= 1"),
+            (command, ["--workers", "two"], "argument --workers: expected an integer"),
+            (
+                command,
+                ["--scheduler", "tcp://127.0.0.1:{PORT}"],
+                "--scheduler: no Dask scheduler answered at tcp://127.0.0.1:{PORT} within 3 s",
+            ),
+            (command, ["--scheduler", "tcp://localhost:port"], "--scheduler: expected [tcp://]HOST[:PORT]"),
+            (command, ["--workers", "2", "--scheduler", "tcp://127.0.0.1:{PORT}"], "--workers: runs on this"),
+        ]
+    cases.append(
+        (
+            ("campaign",),
+            ["--scheduler", "tcp://127.0.0.1:{SILENT}"],
+            "--scheduler: no Dask scheduler answered at tcp://127.0.0.1:{SILENT} within 3 s (it accepts",
+        )
+    )
     hover, mission, campaign, bench = ("hover",), ("mission",), ("campaign",), ("bench",)
     energy, eigen, sweep, robustness = (("analyze", s) for s in ("energy", "eigen", "sweep", "robustness"))
     cases += [
@@ -150,8 +202,11 @@ def _cases():
         (hover, ["--decoupling", "E"], "argument --decoupling: invalid choice"),
         (hover, ["--rotor", "jet"], "argument --rotor: invalid choice"),
         (hover, ["--decoupling-rotor", "other"], "argument --decoupling-rotor: invalid choice"),
-        (hover, ["--decoupling", "none", "--decoupling-rotor", "lumped"],
-         "helicopter_control.decoupling_rotor_model: 'lumped' chooses the rotor"),
+        (
+            hover,
+            ["--decoupling", "none", "--decoupling-rotor", "lumped"],
+            "helicopter_control.decoupling_rotor_model: 'lumped' chooses the rotor",
+        ),
         (hover, ["--compensator=1"], "--compensator/--no-compensator: ignored explicit argument"),
         (hover, ["--coupling", "kinematic", "--no-compensator"], "--compensator: the coupling mode decides"),
         (hover, ["--kv", "x"], "argument --kv: expected a finite number > 0, got 'x'"),
@@ -177,6 +232,8 @@ def _cases():
         (mission, ["--duration", "120s"], "argument --duration: expected a finite number > 0, got '120s'"),
         (mission, ["--turbulence", "calm"], "argument --turbulence: invalid choice"),
         (mission, ["--replay=no"], "--replay/--no-replay: ignored explicit argument"),
+        (mission, ["--fig7-ablation=yes"], "argument --fig7-ablation: ignored explicit argument"),
+        (campaign, ["--fig7-ablation=yes"], "--fig7-ablation/--no-fig7-ablation: ignored explicit argument"),
         (campaign, ["--runs", "0"], "argument --runs: expected an integer >= 1, got '0'"),
         (campaign, ["--runs", "ten"], "argument --runs: expected an integer >= 1"),
         (campaign, ["--seed", "-3"], "argument --seed: expected an integer >= 0"),
@@ -212,14 +269,26 @@ def _cases():
         (sweep, ["--range", "1", "3", "2.5"], "--range: expected LOW HIGH COUNT with HIGH > LOW and a whole COUNT"),
         (sweep, ["--range", "1", "3"], "argument --range: expected 3 arguments"),
         (sweep, ["--range", "-1", "3", "5"], "--range: k_v = -1: helicopter_control.k_v_1_s: must be finite and > 0"),
-        (sweep, ["--parameter", "k_u", "--range", "15", "30", "2", "--map", "k_w", "4", "8", "2"],
-         "--map: PARAMETER must be one of"),
-        (sweep, ["--parameter", "k_u", "--range", "15", "30", "2", "--map", "k_u", "4", "8", "2"],
-         "other than --parameter k_u"),
-        (sweep, ["--parameter", "k_u", "--range", "15", "30", "2", "--map", "k_q", "4", "x", "2"],
-         "--map: expected PARAMETER LOW HIGH COUNT (numbers)"),
-        (sweep, ["--parameter", "k_u", "--range", "15", "30", "2", "--map", "k_q", "4", "8", "1"],
-         "--map: expected LOW HIGH COUNT with HIGH > LOW"),
+        (
+            sweep,
+            ["--parameter", "k_u", "--range", "15", "30", "2", "--map", "k_w", "4", "8", "2"],
+            "--map: PARAMETER must be one of",
+        ),
+        (
+            sweep,
+            ["--parameter", "k_u", "--range", "15", "30", "2", "--map", "k_u", "4", "8", "2"],
+            "other than --parameter k_u",
+        ),
+        (
+            sweep,
+            ["--parameter", "k_u", "--range", "15", "30", "2", "--map", "k_q", "4", "x", "2"],
+            "--map: expected PARAMETER LOW HIGH COUNT (numbers)",
+        ),
+        (
+            sweep,
+            ["--parameter", "k_u", "--range", "15", "30", "2", "--map", "k_q", "4", "8", "1"],
+            "--map: expected LOW HIGH COUNT with HIGH > LOW",
+        ),
         (sweep, ["--airframe", "cessna"], "argument --airframe: invalid choice"),
         (sweep, ["--decoupling", "E"], "argument --decoupling: invalid choice"),
         (robustness, ["--samples", "0"], "argument --samples: expected an integer >= 1, got '0'"),
@@ -236,17 +305,26 @@ def _cases():
         (("analyze", "nees"), ["--white-tuning=yes"], "argument --white-tuning: ignored explicit argument"),
         (robustness, ["--arm-control", "hold,loose"], "argument --arm-control: unknown 'loose'"),
         (robustness, ["--errors", "inertial,wind"], "argument --errors: unknown 'wind'"),
-        (robustness, ["--arm-control", "active", "--cases", "swing"],
-         "robustness.cases: the swing drives the joint hold"),
+        (
+            robustness,
+            ["--arm-control", "active", "--cases", "swing"],
+            "robustness.cases: the swing drives the joint hold",
+        ),
         (campaign, ["--decouplings", "D,E"], "argument --decouplings: unknown 'E'"),
         (campaign, ["--decouplings", "D", "--couplings", "full"], "--couplings and --decouplings: give one of them"),
         (campaign, ["--model-error", "1.5"], "uncertainty.model_error: must be below 1"),
         (campaign, ["--model-error", "x"], "argument --model-error: expected one or more comma-separated numbers"),
         (campaign, ["--cog-offset", "0.5"], "uncertainty.fuselage_cog_offset_m: must be at most 0.1"),
-        (campaign, ["--model-error", "0,0.1", "--cog-offset", "0,0.01,0.02"],
-         "--cog-offset: give one value or one per --model-error (2), got 3"),
-        (campaign, ["--decouplings", "D", "--model-error", "0,0.1", "--cog-offset", "0,0.2"],
-         "variants.D@0.1.uncertainty.fuselage_cog_offset_m: must be at most 0.1"),
+        (
+            campaign,
+            ["--model-error", "0,0.1", "--cog-offset", "0,0.01,0.02"],
+            "--cog-offset: give one value or one per --model-error (2), got 3",
+        ),
+        (
+            campaign,
+            ["--decouplings", "D", "--model-error", "0,0.1", "--cog-offset", "0,0.2"],
+            "variants.D@0.1.uncertainty.fuselage_cog_offset_m: must be at most 0.1",
+        ),
     ]
     return cases
 
@@ -287,12 +365,17 @@ def test_bad_input_is_one_line_naming_it(command, extra, expected, files, silent
 
 def test_the_installed_entry_point_gives_the_same_one_line(files, tmp_path):
     """The module as a program (python -m aerial_manip), not only main()."""
-    result = subprocess.run([sys.executable, "-m", "aerial_manip", "hover", "--config", files["binary"],
-                             "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=120,
-                            env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])})
+    result = subprocess.run(
+        [sys.executable, "-m", "aerial_manip", "hover", "--config", files["binary"], "--out", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])},
+    )
     assert result.returncode == 2 and result.stdout == ""
-    assert result.stderr.splitlines() == [f"aerial-manip hover: error: --config {files['binary']}: "
-                                          "not a text file (it holds NUL bytes)"]
+    assert result.stderr.splitlines() == [
+        f"aerial-manip hover: error: --config {files['binary']}: not a text file (it holds NUL bytes)"
+    ]
 
 
 def _commands_and_options(parser, words=()):
@@ -322,10 +405,12 @@ def test_every_option_has_a_bad_input_case():
 def test_choice_lists_match_the_library():
     from aerial_manip.physics.planar import PLANAR_DYNAMICS
     from aerial_manip.studies.sweeps import SWEEP_PARAMETERS
+
     assert tuple(SWEEP_CHOICES) == tuple(SWEEP_PARAMETERS)
     assert tuple(PLANAR_MODELS) == tuple(PLANAR_DYNAMICS)
     from aerial_manip.studies.campaign import DECOUPLING_VARIANTS
     from aerial_manip.studies.robustness import ARM_CONTROLS, CASES, ERROR_KINDS, VARIANTS
+
     assert tuple(ROBUSTNESS_VARIANTS) == tuple(VARIANTS) == tuple(DECOUPLING_VARIANTS)
     assert tuple(ROBUSTNESS_CASES) == tuple(CASES)
     assert tuple(ROBUSTNESS_ARM_CONTROLS) == tuple(ARM_CONTROLS)

@@ -17,8 +17,13 @@ from aerial_manip.studies.robustness import RobustnessConfig
 def _energy_from_data(text: str) -> EnergyStudyConfig:
     # planar.py: frozen dataclasses load with yaml_load + from_dict, not yaml_load_typed.
     raw = yaml.safe_load(text)
-    return EnergyStudyConfig(**{**raw, "plant": PlanarParams.from_dict(raw["plant"]),
-                                "controller": PlanarControllerParams.from_dict(raw["controller"])})
+    return EnergyStudyConfig(
+        **{
+            **raw,
+            "plant": PlanarParams.from_dict(raw["plant"]),
+            "controller": PlanarControllerParams.from_dict(raw["controller"]),
+        }
+    )
 
 
 LOADERS = {
@@ -36,14 +41,18 @@ def test_a_file_of_every_field_at_its_default_loads_to_the_defaults(name):
     text = yaml.safe_dump(document(defaults))
     loaded = LOADERS[name](text)
     assert loaded == defaults
-    # Every leaf was written out (none lost by the walk).
-    assert all(leaf.name.split(".")[0] in yaml.safe_load(text) for leaf in leaves(defaults))
+    # Every leaf was written out (none lost by the walk); the file parsed once, not per leaf.
+    written = yaml.safe_load(text)
+    assert all(leaf.name.split(".")[0] in written for leaf in leaves(defaults))
 
 
-@pytest.mark.parametrize("section, key, value", [
-    ("estimator", "initial_velocity_std_m_s", 0.5),
-    ("tracker", "max_age_s", 0.7),
-])
+@pytest.mark.parametrize(
+    "section, key, value",
+    [
+        ("estimator", "initial_velocity_std_m_s", 0.5),
+        ("tracker", "max_age_s", 0.7),
+    ],
+)
 def test_the_estimator_and_tracker_sections_set_their_fields(section, key, value):
     mission = load_scenario(data=yaml.safe_dump({section: {key: value}}), schema=MissionScenario)
     assert getattr(getattr(mission, section), key) == value

@@ -29,27 +29,41 @@ from aerial_manip.cli import main
 from aerial_manip.core.config import ConfigError, load_scenario
 
 # Values any field may be given: wrong types, empty, null, extreme and non-finite numbers.
-ANY = [None, "text", "", [], {}, True, 0, -1, 1e12, -1e12, math.nan, math.inf, -math.inf, [1.0, 2.0],
-       {"key": 1.0}]
-NUMBERS = st.one_of(st.sampled_from([0.0, -1.0, 1e-300, 1e12, -1e12, 1e300, math.nan, math.inf, -math.inf]),
-                    st.floats(allow_nan=True, allow_infinity=True),
-                    st.integers(min_value=-10 ** 13, max_value=10 ** 13))
+ANY = [None, "text", "", [], {}, True, 0, -1, 1e12, -1e12, math.nan, math.inf, -math.inf, [1.0, 2.0], {"key": 1.0}]
+NUMBERS = st.one_of(
+    st.sampled_from([0.0, -1.0, 1e-300, 1e12, -1e12, 1e300, math.nan, math.inf, -math.inf]),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(min_value=-(10**13), max_value=10**13),
+)
 
 
 def bad_values(leaf):
     """A strategy of wrong or extreme values for ``leaf``, from its type and default."""
     hint = leaf.hint
     if hint is float or hint is int:
-        extra = [10 ** 12, -10 ** 12, 1.5] if hint is int else []
+        extra = [10**12, -(10**12), 1.5] if hint is int else []
         return st.one_of(NUMBERS, st.sampled_from(ANY + extra))
     if hint is str:
         return st.sampled_from(ANY + ["nonexistent", "x" * 300, "main_tail"])
     if typing.get_origin(hint) in (list, tuple) and isinstance(leaf.default, (list, tuple)):
         n = max(len(leaf.default), 1)
         return st.one_of(
-            st.sampled_from(ANY + [[1e12] * n, [-1e12] * n, [math.nan] * n, [math.inf] * n, ["a"] * n,
-                                   [0.0] * (n + 1), [0.0] * (n - 1), [[1.0]] * n, [None] * n]),
-            st.lists(NUMBERS, min_size=n, max_size=n))
+            st.sampled_from(
+                ANY
+                + [
+                    [1e12] * n,
+                    [-1e12] * n,
+                    [math.nan] * n,
+                    [math.inf] * n,
+                    ["a"] * n,
+                    [0.0] * (n + 1),
+                    [0.0] * (n - 1),
+                    [[1.0]] * n,
+                    [None] * n,
+                ]
+            ),
+            st.lists(NUMBERS, min_size=n, max_size=n),
+        )
     return st.sampled_from(ANY)
 
 
@@ -84,7 +98,11 @@ class Accepted(Exception):
 # Commands fuzzed through cli.main, the schema their --config takes, and the function
 # that runs after validation (stubbed on the validation-only path).
 COMMANDS = {
-    "mission": (["mission", "--no-replay", "--duration", "0.002"], "mission", (aerial_manip.report.mission, "run_mission")),
+    "mission": (
+        ["mission", "--no-replay", "--duration", "0.002"],
+        "mission",
+        (aerial_manip.report.mission, "run_mission"),
+    ),
     "hover": (["hover", "--duration", "0.002"], "scenario", (aerial_manip.studies.hover_study, "hover_study")),
     "campaign": (["campaign", "--runs", "1"], "campaign", (aerial_manip.studies.campaign, "run_campaign")),
 }
@@ -94,7 +112,8 @@ def edits(schema_name: str, values=bad_values):
     """1–3 distinct leaves of the schema, each with a value from ``values(leaf)``."""
     candidates = leaves(SCHEMAS[schema_name]())
     return st.lists(st.sampled_from(candidates), min_size=1, max_size=3, unique_by=lambda leaf: leaf.path).flatmap(
-        lambda chosen: st.tuples(*[st.tuples(st.just(leaf), values(leaf)) for leaf in chosen]))
+        lambda chosen: st.tuples(*[st.tuples(st.just(leaf), values(leaf)) for leaf in chosen])
+    )
 
 
 def _document(changes) -> dict:
@@ -143,9 +162,13 @@ def check_outcome(command: str, code: int, err: str) -> None:
         assert field in paths or field.startswith("variants."), lines[0]
 
 
-FUZZ = settings(derandomize=True, database=None, deadline=None, max_examples=60,
-                suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture,
-                                       HealthCheck.data_too_large])
+FUZZ = settings(
+    derandomize=True,
+    database=None,
+    deadline=None,
+    max_examples=60,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture, HealthCheck.data_too_large],
+)
 
 
 @pytest.mark.parametrize("command", sorted(COMMANDS))
@@ -159,8 +182,13 @@ def test_any_bad_leaf_is_refused_in_one_line_or_accepted(command, capsys):
     fuzz()
 
 
-@settings(derandomize=True, database=None, deadline=None, max_examples=6,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@settings(
+    derandomize=True,
+    database=None,
+    deadline=None,
+    max_examples=6,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
 @given(changes=edits("mission", plausible_values))
 def test_a_sample_of_changed_missions_is_built_and_simulated_without_a_traceback(changes, capsys):
     code, err = run_cli("mission", changes, stub=False, capsys=capsys)
@@ -172,6 +200,7 @@ def test_a_sample_of_changed_missions_is_built_and_simulated_without_a_traceback
 def _energy(changes):
     from aerial_manip.physics.planar import PlanarControllerParams, PlanarParams
     from aerial_manip.studies.energy import EnergyStudyConfig
+
     data = _document(changes)
     sections = {"plant": PlanarParams, "controller": PlanarControllerParams}
     for key, schema in sections.items():
@@ -183,6 +212,7 @@ def _energy(changes):
 
 def _robustness(changes):
     from aerial_manip.studies.robustness import RobustnessConfig
+
     return load_scenario(data=yaml.safe_dump(_document(changes)), schema=RobustnessConfig)
 
 
@@ -190,8 +220,9 @@ def _robustness(changes):
 def test_the_studies_configs_refuse_bad_leaves_naming_them(study, build):
     paths = known_paths(study)
 
-    @settings(derandomize=True, database=None, deadline=None, max_examples=60,
-              suppress_health_check=[HealthCheck.too_slow])
+    @settings(
+        derandomize=True, database=None, deadline=None, max_examples=60, suppress_health_check=[HealthCheck.too_slow]
+    )
     @given(changes=edits(study))
     def fuzz(changes):
         try:
@@ -201,8 +232,12 @@ def test_the_studies_configs_refuse_bad_leaves_naming_them(study, build):
             assert len(message.splitlines()) == 1, message
             field = re.sub(r"\[\d+\]", "", message.split(": ")[0])
             # The classes name their fields by owner: the energy study's sections by class.
-            for owner, section in (("EnergyStudyConfig.", ""), ("robustness.", ""), ("PlanarParams", "plant"),
-                                   ("PlanarControllerParams", "controller")):
+            for owner, section in (
+                ("EnergyStudyConfig.", ""),
+                ("robustness.", ""),
+                ("PlanarParams", "plant"),
+                ("PlanarControllerParams", "controller"),
+            ):
                 if field.startswith(owner):
                     field = section + field.removeprefix(owner)
             assert field in paths, message

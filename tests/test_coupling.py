@@ -50,8 +50,9 @@ def test_hover_with_impedance_control_trims_and_linearises(mode):
     # C (dynamic, full, full_yaw) measures the arm's wrench: the helicopter rests on its
     # commanded position. Without C block D does not know the arm's CoG torque, and the
     # position loop pays for it with an offset (8.4 cm main–tail, 0.35 mm Flettner).
-    offset = np.linalg.norm(hover.fuselage_state(trim.context)[3:6]
-                            - hover.diagram.GetInputPort("position_target").Eval(trim.context))
+    offset = np.linalg.norm(
+        hover.fuselage_state(trim.context)[3:6] - hover.diagram.GetInputPort("position_target").Eval(trim.context)
+    )
     if scenario.helicopter_control.compensator:
         assert offset < 1e-9, offset
     else:
@@ -74,14 +75,15 @@ def test_hover_with_impedance_control_trims_and_linearises(mode):
 
 
 def test_end_effector_stays_on_the_world_target_through_the_gust():
-    hover = make_hover_diagram(scenario_for("main_tail", coupling="kinematic",
-                                            disturbance={"enabled": True, "target_amplitude_m": 0.0}))
+    hover = make_hover_diagram(
+        scenario_for("main_tail", coupling="kinematic", disturbance={"enabled": True, "target_amplitude_m": 0.0})
+    )
     trim = trim_hover(hover)
     run = simulate_hover(hover, trim.context, 5.0)
     assert run.divergence is None
     fuselage_motion = np.linalg.norm(run.fuselage_state[:, 3:6] - run.fuselage_state[0, 3:6], axis=1)
     error = np.linalg.norm(run.ee_position_error, axis=1)
-    rms = np.sqrt(np.mean(error ** 2))
+    rms = np.sqrt(np.mean(error**2))
     # The gust moves the helicopter by decimetres; the end-effector stays within millimetres.
     assert fuselage_motion.max() > 0.05, fuselage_motion.max()
     assert rms < 0.01 and error.max() < 0.02, (rms, error.max())
@@ -93,8 +95,9 @@ def test_hover_command_sets_up_every_coupling_mode_on_the_disturbed_hover():
         airframe = "flettner" if mode in YAW_AXIS_COUPLINGS else "main_tail"
         scenario = _scenario_from_args(parser.parse_args(["hover", "--airframe", airframe, "--coupling", mode]))
         assert (scenario.coupling, scenario.airframe.name, scenario.disturbance.enabled) == (mode, airframe, True)
-        off = _scenario_from_args(parser.parse_args(["hover", "--airframe", airframe, "--coupling", mode,
-                                                     "--no-disturbance"]))
+        off = _scenario_from_args(
+            parser.parse_args(["hover", "--airframe", airframe, "--coupling", mode, "--no-disturbance"])
+        )
         assert off.disturbance.enabled is False, mode
 
 
@@ -107,21 +110,24 @@ def test_hover_study_of_a_coupling_mode_reports_its_run():
     study = hover_study(scenario, step_m=0.0, duration_s=1.0)
     summary, run = study.summary, study.run
     assert summary["coupling"] == "kinematic" and summary["disturbance"] is True and not summary["diverged"]
+    assert summary["cog_distance_reference"] == "plane"  # the controller's reference in mode kinematic
     error = np.linalg.norm(run.ee_position_error, axis=1)
     assert len(error) == len(run.time) == 101  # the 10 ms log over 1 s
     assert summary["ee_position_error_max_m"] == error.max()
-    np.testing.assert_allclose(summary["ee_position_error_rms_m"], np.sqrt(np.mean(error ** 2)), rtol=1e-12)
-    np.testing.assert_allclose(summary["cog_plane_distance_rms_m"], np.sqrt(np.mean(run.cog_distance[:, 0] ** 2)),
-                               rtol=1e-12)
+    np.testing.assert_allclose(summary["ee_position_error_rms_m"], np.sqrt(np.mean(error**2)), rtol=1e-12)
+    np.testing.assert_allclose(
+        summary["cog_distance_to_reference_rms_m"], np.sqrt(np.mean(run.cog_distance[:, 0] ** 2)), rtol=1e-12
+    )
     assert summary["max_joint_torque_Nm"] == np.abs(run.arm_torque).max()
     # Two computations of one distance: the nominal model at the logged states (ideal sensors).
-    np.testing.assert_allclose(summary["cog_distance_rms_m"]["plane"], summary["cog_plane_distance_rms_m"],
-                               rtol=1e-6)
+    np.testing.assert_allclose(
+        summary["cog_distance_rms_m"]["plane"], summary["cog_distance_to_reference_rms_m"], rtol=1e-6
+    )
     # The target sways from 0.5 s (1.9 mm by 1 s): the end-effector follows within 1 mm
     # (measured 0.19 mm), and the CoG stays within 1 mm of the plane (measured 0.18 mm rms;
     # without CoG control the trim alone sits 1.4 mm off, see above).
     assert error.max() < 1e-3, error.max()
-    assert summary["cog_plane_distance_rms_m"] < 1e-3, summary["cog_plane_distance_rms_m"]
+    assert summary["cog_distance_to_reference_rms_m"] < 1e-3, summary["cog_distance_to_reference_rms_m"]
 
 
 def test_coupling_and_compensator_flags_conflict(capsys, tmp_path):

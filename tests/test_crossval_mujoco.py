@@ -71,19 +71,22 @@ def test_armature_is_drakes_reflected_rotor_inertia_on_the_mass_matrix_diagonal(
     reflected = np.array([0.3328, 0.3328, 0.2176, 0.2176, 0.2176, 0.0768, 0.0768])
     # A difference of two mass matrices: it rounds at eps of M's largest entries (the
     # 120 kg helicopter's), not of the reflected inertias.
-    np.testing.assert_allclose(M - M_without, np.diag(np.r_[np.zeros(6), reflected]),
-                               rtol=0, atol=1e-14 * np.abs(M).max())
+    np.testing.assert_allclose(
+        M - M_without, np.diag(np.r_[np.zeros(6), reflected]), rtol=0, atol=1e-14 * np.abs(M).max()
+    )
 
 
 def test_welded_point_masses_are_merged_into_their_parents():
     # MuJoCo rejects a body without rotational inertia; the writer folds it into its parent.
-    scenario = scenario_for("main_tail", arm={"payload": {"mass_kg": 2.0, "p_com_m": [0.01, 0.0, 0.05]}},
-                            airframe={"payload": {"mass_kg": 5.0, "p_com_m": [0.3, 0.1, -0.1]}})
+    scenario = scenario_for(
+        "main_tail",
+        arm={"payload": {"mass_kg": 2.0, "p_com_m": [0.01, 0.0, 0.05]}},
+        airframe={"payload": {"mass_kg": 5.0, "p_com_m": [0.3, 0.1, -0.1]}},
+    )
     mj = make_mujoco_model(scenario)
     assert mj.model.nbody == mj.am.plant.num_bodies() - 2
     # The fuselage's MuJoCo CoM is the composite's: 5 kg at (0.3, 0.1, -0.1) m with 102.7 kg at 0.
-    np.testing.assert_allclose(mj.model.body_ipos[mj.fuselage_id], np.array([0.3, 0.1, -0.1]) * 5 / 107.7,
-                               rtol=1e-12)
+    np.testing.assert_allclose(mj.model.body_ipos[mj.fuselage_id], np.array([0.3, 0.1, -0.1]) * 5 / 107.7, rtol=1e-12)
     result = mass_matrix_agreement(mj=mj, samples=3)
     assert result["mass_matrix_rel"] <= 1e-9 and result["acceleration_rel"] <= 1e-9
     assert result["total_mass_kg"] == 127.0
@@ -191,8 +194,7 @@ def test_hover_law_system_holds_the_law_of_the_state_it_drives(time_step_s):
         if t_helicopter:
             wrench = controller.GetOutputPort("generalized_force").Eval(controller_context)[:6]
             R_WH = rotation_WH(x[0:3])
-            np.testing.assert_allclose(wrench, law.helicopter(x[3:6], R_WH, x[16:19], x[13:16]),
-                                       rtol=1e-14, atol=1e-10)
+            np.testing.assert_allclose(wrench, law.helicopter(x[3:6], R_WH, x[16:19], x[13:16]), rtol=1e-14, atol=1e-10)
 
     simulator.Initialize()
     check(True)
@@ -217,8 +219,9 @@ def test_closed_loop_hover_same_law_on_both_engines():
         assert result[f"final_{key}"] <= result[f"max_{key}"] <= 2e-6
     # The first-order schemes: Drake's discrete plant sees no extra sample of delay,
     # so it is as close to the reference as the semi-explicit Euler loop.
-    assert result["drake_discrete_1ms_error_position_m"] <= 1.2 * result[
-        "drake_semi_explicit_euler_1ms_error_position_m"]
+    assert (
+        result["drake_discrete_1ms_error_position_m"] <= 1.2 * result["drake_semi_explicit_euler_1ms_error_position_m"]
+    )
     json.dumps(result)
 
 
@@ -227,6 +230,6 @@ def test_mujoco_crossval_quick_is_json_ready():
     assert set(result) == {"mujoco_version", "mass_matrix", "open_loop", "closed_loop"}
     assert result["mujoco_version"] == mujoco.__version__
     assert set(result["mass_matrix"]) == {"main_tail", "flettner"}
-    assert result["open_loop"]["duration_s"] == 1.0
-    assert result["closed_loop"]["duration_s"] == 2.0
+    assert result["open_loop"]["duration_s"] == 0.5
+    assert result["closed_loop"]["duration_s"] == 0.5
     json.loads(json.dumps(result))

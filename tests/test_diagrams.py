@@ -22,7 +22,8 @@ def test_committed_svg_is_not_stale(spec):
     committed = (diagrams_dir() / f"{spec.name}.svg").read_text()
     current = dot_hash(graphviz_source(spec.build(), max_depth=spec.max_depth))
     assert svg_dot_hash(committed) == current, (
-        f"diagrams/{spec.name}.svg is stale: run `aerial-manip diagrams --out diagrams`")
+        f"diagrams/{spec.name}.svg is stale: run `aerial-manip diagrams --out diagrams`"
+    )
 
 
 def test_graphviz_source_does_not_depend_on_earlier_systems():
@@ -43,6 +44,7 @@ def test_diagrams_command_writes_svgs_naming_the_plant(tmp_path):
 
 def test_to_svg_of_a_leaf_system():
     from aerial_manip.sensors.ideal import ForceTorqueSensor
+
     assert "ForceTorqueSensor" in to_svg(ForceTorqueSensor(0))
 
 

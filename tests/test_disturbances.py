@@ -9,8 +9,15 @@ from pydrake.autodiffutils import AutoDiffXd
 from aerial_manip.core.config import DisturbanceConfig
 from aerial_manip.physics.disturbances import EndEffectorTargetMotion, FuselageGust, raised_cosine
 
-CONFIG = DisturbanceConfig(enabled=True, gust_peak_N=80.0, gust_start_s=1.0, gust_duration_s=2.0,
-                           target_amplitude_m=0.05, target_period_s=8.0, target_start_s=0.5)
+CONFIG = DisturbanceConfig(
+    enabled=True,
+    gust_peak_N=80.0,
+    gust_start_s=1.0,
+    gust_duration_s=2.0,
+    target_amplitude_m=0.05,
+    target_period_s=8.0,
+    target_start_s=0.5,
+)
 
 
 def _gust_force(system, t):
@@ -28,12 +35,18 @@ def test_gust_ports_and_scalar_conversion():
     assert gust.ToAutoDiffXd() is not None and gust.ToSymbolic() is not None
 
 
-@pytest.mark.parametrize("t, expected_N", [
-    (0.0, 0.0), (0.999, 0.0),          # before the gust
-    (1.5, 40.0),                       # a quarter in: (1 − cos(π/2))/2 = 1/2 of the peak
-    (2.0, 80.0),                       # mid-pulse: the peak
-    (2.5, 40.0), (3.0, 0.0), (4.0, 0.0),  # falling, over
-])
+@pytest.mark.parametrize(
+    "t, expected_N",
+    [
+        (0.0, 0.0),
+        (0.999, 0.0),  # before the gust
+        (1.5, 40.0),  # a quarter in: (1 − cos(π/2))/2 = 1/2 of the peak
+        (2.0, 80.0),  # mid-pulse: the peak
+        (2.5, 40.0),
+        (3.0, 0.0),
+        (4.0, 0.0),  # falling, over
+    ],
+)
 def test_gust_is_a_raised_cosine_along_world_y_at_the_fuselage_com(t, expected_N):
     gust = FuselageGust(7, CONFIG)
     if not 1.0 <= t <= 3.0:  # outside the pulse the gust applies nothing
@@ -83,9 +96,11 @@ def test_target_motion_adds_the_sway_to_y_and_its_rate_to_v_y_only():
     motion = EndEffectorTargetMotion(CONFIG)
     a, P, t0 = CONFIG.target_amplitude_m, CONFIG.target_period_s, CONFIG.target_start_s
     np.testing.assert_array_equal(_target(motion, 0.4, base), base)  # not started
-    for t, dy, dv in ((t0 + P / 4, a / 2, a * math.pi / P),   # a (1 − cos(π/2))/2, a π/P sin(π/2)
-                      (t0 + P / 2, a, 0.0),                     # the full amplitude, at rest
-                      (t0 + P, 0.0, 0.0)):                      # back where it started
+    for t, dy, dv in (
+        (t0 + P / 4, a / 2, a * math.pi / P),  # a (1 − cos(π/2))/2, a π/P sin(π/2)
+        (t0 + P / 2, a, 0.0),  # the full amplitude, at rest
+        (t0 + P, 0.0, 0.0),
+    ):  # back where it started
         out = _target(motion, t, base)
         expected = base.copy()
         expected[1] += dy
@@ -118,6 +133,7 @@ def _swing_target(system, t):
 def test_arm_swing_reaches_the_rated_speed_toward_the_middle_of_each_range_and_returns():
     from aerial_manip.core.config import ArmSwingConfig
     from aerial_manip.physics.disturbances import ArmJointSwing, joint_swing_amplitudes
+
     config = ArmSwingConfig(enabled=True, joints=[1, 2, 4], speed_fraction=1.0, period_s=2.0, start_s=0.5)
     amplitudes = joint_swing_amplitudes(config, Q0, -LIMIT, LIMIT, RATED)
     # |A| = v P / π; joint 1 at 0 swings up, joint 2 (0.6) down, joint 4 (−1.2) up.
@@ -140,6 +156,7 @@ def test_arm_swing_reaches_the_rated_speed_toward_the_middle_of_each_range_and_r
 def test_arm_swing_outside_a_joint_range_is_refused():
     from aerial_manip.core.config import ArmSwingConfig, ConfigError
     from aerial_manip.physics.disturbances import joint_swing_amplitudes
+
     # Joint 4 from −1.2 rad toward 0 at 128 °/s over 6 s would swing 4.27 rad, past +2.09.
     with pytest.raises(ConfigError, match=r"arm_swing.period_s: joint 4 would swing 244°"):
         joint_swing_amplitudes(ArmSwingConfig(joints=[4], period_s=6.0), Q0, -LIMIT, LIMIT, RATED)

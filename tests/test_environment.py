@@ -19,8 +19,9 @@ from aerial_manip.physics.plant import add_aerial_manipulator
 def _pull_the_pole(pull_N, duration_s=0.6, time_step=0.0):
     """Pulls the jammed pole up with a constant force; the plant and the jam continuous
     (error-controlled) or both discrete with period ``time_step``."""
-    scenario = scenario_for("main_tail", airframe={"name": "main_tail", "fixed_to_world": True},
-                            scene={"enabled": True})
+    scenario = scenario_for(
+        "main_tail", airframe={"name": "main_tail", "fixed_to_world": True}, scene={"enabled": True}
+    )
     builder = DiagramBuilder()
     am = add_aerial_manipulator(builder, scenario, time_step=time_step)
     plant = am.plant
@@ -29,8 +30,7 @@ def _pull_the_pole(pull_N, duration_s=0.6, time_step=0.0):
     fuselage = builder.AddSystem(ConstantVectorSource(np.zeros(12)))
     builder.Connect(fuselage.get_output_port(), hold.GetInputPort("fuselage_state"))
     builder.Connect(hold.GetOutputPort("arm_torque"), plant.get_actuation_input_port(am.arm))
-    jam = builder.AddSystem(PoleJam(scenario.scene, plant.num_velocities(), am.pole_slide.velocity_start(),
-                                    time_step))
+    jam = builder.AddSystem(PoleJam(scenario.scene, plant.num_velocities(), am.pole_slide.velocity_start(), time_step))
     builder.Connect(plant.get_state_output_port(am.scene), jam.GetInputPort("pole_state"))
     builder.Connect(jam.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port())
     pull = ExternallyAppliedSpatialForce()
@@ -77,13 +77,13 @@ def test_jam_force_saturates_at_the_threshold():
         jam.GetInputPort("pole_state").FixValue(context, [q, 0.0])
         force = jam.GetOutputPort("friction_force").Eval(context)[0]
         np.testing.assert_allclose(force, expected, atol=1e-9)
-        np.testing.assert_allclose(jam.GetOutputPort("generalized_force").Eval(context), [0, 0, expected],
-                                   atol=1e-9)
+        np.testing.assert_allclose(jam.GetOutputPort("generalized_force").Eval(context), [0, 0, expected], atol=1e-9)
 
 
 def test_grasp_coupling_pulls_tcp_and_pole_together():
     from pydrake.math import RigidTransform
     from pydrake.multibody.math import SpatialVelocity
+
     config = scenario_for("main_tail", scene={"enabled": True}).scene
     grasp = GraspCoupling(config, 1, [0, 0, 0.1], 2, [0, 0, 0.5])
     assert grasp.ToAutoDiffXdMaybe() is not None
@@ -95,8 +95,7 @@ def test_grasp_coupling_pulls_tcp_and_pole_together():
         grasp.GetInputPort("grasp").FixValue(context, [closing])
         force = grasp.GetOutputPort("grasp_force").Eval(context)
         # tcp at (0, 0, 0.1), grasp point at (0.02, 0, 0.1): 2 cm apart along x.
-        np.testing.assert_allclose(force, closing * config.grasp_stiffness_N_m * np.array([0.02, 0, 0]),
-                                   atol=1e-9)
+        np.testing.assert_allclose(force, closing * config.grasp_stiffness_N_m * np.array([0.02, 0, 0]), atol=1e-9)
         forces = grasp.GetOutputPort("spatial_force").Eval(context)
         if closing == 0.0:
             assert forces == []  # the open gripper applies nothing

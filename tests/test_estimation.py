@@ -36,8 +36,9 @@ P_WT = np.array([1.5, 0.0, -1.8])
 P_WF = np.array([1.5, 0.0, -2.4])
 
 
-def hover_with_estimators(duration_s, *, gps=GpsConfig(), gps_known_to_filter=None, seed=3, step_x_m=0.0,
-                          gps_faults=()):
+def hover_with_estimators(
+    duration_s, *, gps=GpsConfig(), gps_known_to_filter=None, seed=3, step_x_m=0.0, gps_faults=()
+):
     """A disturbed hover (gust + the true controllers), with the IMU, GPS, vision, the
     navigation filter and the tracker watching it. Returns the logs (name -> (t, data))."""
     hover = make_hover_diagram(load_scenario(data="disturbance: {enabled: true}"))
@@ -46,8 +47,10 @@ def hover_with_estimators(duration_s, *, gps=GpsConfig(), gps_known_to_filter=No
     plant = builder.AddNamedSystem("hover", hover.diagram)
     imu = builder.AddNamedSystem("imu", ImuSensor(seed=seed))
     gps_sensor = builder.AddNamedSystem("gps", GpsSensor(gps, seed=seed, faults=gps_faults))
-    navigation = builder.AddNamedSystem("navigation", NavigationFilter(
-        imu=ImuConfig(), gps=gps_known_to_filter if gps_known_to_filter is not None else gps))
+    navigation = builder.AddNamedSystem(
+        "navigation",
+        NavigationFilter(imu=ImuConfig(), gps=gps_known_to_filter if gps_known_to_filter is not None else gps),
+    )
     fuselage = plant.GetOutputPort("fuselage_state")
     for sensor in (imu, gps_sensor):
         builder.Connect(fuselage, sensor.GetInputPort("fuselage_state"))
@@ -62,18 +65,31 @@ def hover_with_estimators(duration_s, *, gps=GpsConfig(), gps_known_to_filter=No
     builder.Connect(fuselage, camera.GetInputPort("fuselage_state"))
     builder.Connect(camera.GetOutputPort("X_WC"), vision.GetInputPort("X_WC"))
     for name, value in (("p_WT", P_WT), ("p_WF", P_WF), ("enabled", [1.0])):
-        builder.Connect(builder.AddSystem(ConstantVectorSource(np.asarray(value, float))).get_output_port(),
-                        vision.GetInputPort(name))
-    for name, port in (("p_CT", "p_CT"), ("tracking", "tracking"), ("p_CF", "p_CF"),
-                       ("fixing_tracking", "fixing_tracking"), ("vision_sample_time", "sample_time")):
+        builder.Connect(
+            builder.AddSystem(ConstantVectorSource(np.asarray(value, float))).get_output_port(),
+            vision.GetInputPort(name),
+        )
+    for name, port in (
+        ("p_CT", "p_CT"),
+        ("tracking", "tracking"),
+        ("p_CF", "p_CF"),
+        ("fixing_tracking", "fixing_tracking"),
+        ("vision_sample_time", "sample_time"),
+    ):
         builder.Connect(vision.GetOutputPort(port), tracker.GetInputPort(name))
     builder.Connect(navigation.GetOutputPort("fuselage_state"), tracker.GetInputPort("fuselage_state"))
-    ports = dict(truth=fuselage, estimate=navigation.GetOutputPort("fuselage_state"),
-                 gyro=imu.GetOutputPort("body_rates"), ahrs=imu.GetOutputPort("attitude"),
-                 gps_position=gps_sensor.GetOutputPort("position"),
-                 p_HT=tracker.GetOutputPort("p_HT"), p_HF=tracker.GetOutputPort("p_HF"),
-                 valid=tracker.GetOutputPort("valid"), p_CT=vision.GetOutputPort("p_CT"),
-                 health=navigation.GetOutputPort("health"))
+    ports = dict(
+        truth=fuselage,
+        estimate=navigation.GetOutputPort("fuselage_state"),
+        gyro=imu.GetOutputPort("body_rates"),
+        ahrs=imu.GetOutputPort("attitude"),
+        gps_position=gps_sensor.GetOutputPort("position"),
+        p_HT=tracker.GetOutputPort("p_HT"),
+        p_HF=tracker.GetOutputPort("p_HF"),
+        valid=tracker.GetOutputPort("valid"),
+        p_CT=vision.GetOutputPort("p_CT"),
+        health=navigation.GetOutputPort("health"),
+    )
     loggers = {name: LogVectorOutput(port, builder, 0.01) for name, port in ports.items()}
     loggers["covariance"] = LogVectorOutput(navigation.GetOutputPort("covariance"), builder, 0.1)
     diagram = builder.Build()
@@ -86,8 +102,7 @@ def hover_with_estimators(duration_s, *, gps=GpsConfig(), gps_known_to_filter=No
     target.FixValue(hover_context, target.Eval(trim.context) + [step_x_m, 0.0, 0.0])
     simulator = Simulator(diagram, context)
     simulator.AdvanceTo(duration_s)
-    return {name: (log.FindLog(context).sample_times(), log.FindLog(context).data().T)
-            for name, log in loggers.items()}
+    return {name: (log.FindLog(context).sample_times(), log.FindLog(context).data().T) for name, log in loggers.items()}
 
 
 @pytest.fixture(scope="module")
@@ -106,13 +121,23 @@ def _after(logs, name, t0=1.0):
 
 def test_navigation_filter_ports_and_float_only():
     navigation = NavigationFilter()
-    inputs = {navigation.get_input_port(i).get_name(): navigation.get_input_port(i).size()
-              for i in range(navigation.num_input_ports())}
-    assert inputs == dict(imu_attitude=3, imu_body_rates=3, imu_specific_force=3, imu_sample_time=1,
-                          gps_position=3, gps_velocity=3, gps_sample_time=1)
-    assert {navigation.get_output_port(i).get_name(): navigation.get_output_port(i).size()
-            for i in range(navigation.num_output_ports())} == dict(fuselage_state=12, covariance=N_ERROR ** 2, biases=6,
-                                                                    health=3)
+    inputs = {
+        navigation.get_input_port(i).get_name(): navigation.get_input_port(i).size()
+        for i in range(navigation.num_input_ports())
+    }
+    assert inputs == dict(
+        imu_attitude=3,
+        imu_body_rates=3,
+        imu_specific_force=3,
+        imu_sample_time=1,
+        gps_position=3,
+        gps_velocity=3,
+        gps_sample_time=1,
+    )
+    assert {
+        navigation.get_output_port(i).get_name(): navigation.get_output_port(i).size()
+        for i in range(navigation.num_output_ports())
+    } == dict(fuselage_state=12, covariance=N_ERROR**2, biases=6, health=3)
     assert navigation.ToAutoDiffXdMaybe() is None
 
 
@@ -122,8 +147,14 @@ def test_navigation_filter_beats_its_sensors_in_a_disturbed_hover(hover_logs):
     gps = GpsConfig()
     position = np.sqrt(np.mean(np.sum((estimate[:, 3:6] - truth[:, 3:6]) ** 2, axis=1)))
     velocity = np.sqrt(np.mean(np.sum((estimate[:, 9:12] - truth[:, 9:12]) ** 2, axis=1)))
-    attitude = np.sqrt(np.mean([so3_log(Re.T @ Rt) @ so3_log(Re.T @ Rt) for Re, Rt in
-                                zip(rotations_WH(estimate[:, 0:3]), rotations_WH(truth[:, 0:3]))]))
+    attitude = np.sqrt(
+        np.mean(
+            [
+                so3_log(Re.T @ Rt) @ so3_log(Re.T @ Rt)
+                for Re, Rt in zip(rotations_WH(estimate[:, 0:3]), rotations_WH(truth[:, 0:3]))
+            ]
+        )
+    )
     rates = np.sqrt(np.mean(np.sum((body_rates_series(estimate) - body_rates_series(truth)) ** 2, axis=1)))
     gyro = np.sqrt(np.mean(np.sum((_after(hover_logs, "gyro") - body_rates_series(truth)) ** 2, axis=1)))
     # The raw GPS fixes and AHRS attitudes of the same run (their noise, their slow
@@ -131,8 +162,14 @@ def test_navigation_filter_beats_its_sensors_in_a_disturbed_hover(hover_logs):
     # part and the latency, not the slow part (a GPS error of 15 min, an AHRS error of
     # 30 s, over 5 s): it can only be better than its sensors, not by a factor.
     raw = np.sqrt(np.mean(np.sum((_after(hover_logs, "gps_position") - truth[:, 3:6]) ** 2, axis=1)))
-    ahrs = np.sqrt(np.mean([so3_log(Ra.T @ Rt) @ so3_log(Ra.T @ Rt) for Ra, Rt in
-                            zip(rotations_WH(_after(hover_logs, "ahrs")), rotations_WH(truth[:, 0:3]))]))
+    ahrs = np.sqrt(
+        np.mean(
+            [
+                so3_log(Ra.T @ Rt) @ so3_log(Ra.T @ Rt)
+                for Ra, Rt in zip(rotations_WH(_after(hover_logs, "ahrs")), rotations_WH(truth[:, 0:3]))
+            ]
+        )
+    )
     assert position < raw, (position, raw)
     assert attitude < ahrs, (attitude, ahrs)
     # GPS velocity alone would give √3 σ (8.7 cm/s) per 3-D error.
@@ -162,8 +199,10 @@ def test_navigation_filter_is_consistent_over_runs_and_the_white_tuning_is_not()
     assert len(study.time) == 31  # 1.0 to 4.0 s every 0.1 s
     for name, block in summary["blocks"].items():
         assert block["verdict"] == "consistent", (name, block)
-    white = navigation_consistency(NeesStudyConfig(runs=2, duration_s=3.0),
-                                   NavigationHoverSetup(estimator=NavigationFilterConfig(correlated_errors=False)))
+    white = navigation_consistency(
+        NeesStudyConfig(runs=2, duration_s=3.0),
+        NavigationHoverSetup(estimator=NavigationFilterConfig(correlated_errors=False)),
+    )
     attitude = white.summary()["blocks"]["attitude"]
     assert attitude["verdict"] == "optimistic" and attitude["time_average"] > 10 * attitude["interval"][1], attitude
 
@@ -174,23 +213,27 @@ def test_gps_latency_is_applied_at_the_fix_time():
     as current is several times worse."""
     slow = GpsConfig(latency_s=0.2, position_gm_std_m=0.0)  # white: the latency's error alone
     right = hover_with_estimators(4.0, gps=slow, step_x_m=1.5)
-    wrong = hover_with_estimators(4.0, gps=slow, gps_known_to_filter=dataclasses.replace(slow, latency_s=0.0),
-                                  step_x_m=1.5)
+    wrong = hover_with_estimators(
+        4.0, gps=slow, gps_known_to_filter=dataclasses.replace(slow, latency_s=0.0), step_x_m=1.5
+    )
 
     def error(logs):
         return np.sqrt(np.mean(np.sum((_after(logs, "estimate")[:, 3:6] - _after(logs, "truth")[:, 3:6]) ** 2, 1)))
 
     # Better than one fix's own noise (√3 σ = 3.5 cm) with the history; several times worse without.
     assert error(right) < np.sqrt(3) * slow.position_noise_std_m and error(wrong) > 3.0 * error(right), (
-        error(right), error(wrong))
+        error(right),
+        error(wrong),
+    )
 
 
 def test_gps_outage_and_a_gps_jump_are_flagged_and_do_not_pull_the_estimate():
     """A GPS dropout over [1.5, 2.5) s: flagged stale from 0.35 s (latency + 3 periods) after
     the last fix to the first new one, the estimate propagated on the IMU meanwhile; a 3 m
     jump over [3.0, 3.4) s: every fix rejected by the χ² gate, the estimate not moved."""
-    logs = hover_with_estimators(4.2, gps_faults=(FaultWindow("dropout", 1.5, 2.5, 0.0),
-                                                  FaultWindow("bias", 3.0, 3.4, 3.0)))
+    logs = hover_with_estimators(
+        4.2, gps_faults=(FaultWindow("dropout", 1.5, 2.5, 0.0), FaultWindow("bias", 3.0, 3.4, 3.0))
+    )
     t, health = logs["health"]
     stale = health[:, 1] > 0.5
     np.testing.assert_array_equal(stale, (t > 1.4 + 0.05 + 0.3 + 1e-6) & (t <= 2.55 + 1e-6))
@@ -217,7 +260,7 @@ def test_tracker_follows_a_world_fixed_point_from_the_moving_helicopter(hover_lo
         # moves decimetres in the gust. Measured 0.9–1.1 cm over seeds 3–5 (0.8–0.9 cm with the
         # earlier white AHRS and GPS: the navigation attitude's slow 0.3° error turns the
         # velocity that carries the points between frames).
-        rms = np.sqrt(np.mean(error ** 2))
+        rms = np.sqrt(np.mean(error**2))
         assert rms < np.sqrt(3) * VisionConfig().position_noise_std_m, (name, rms)
     motion = np.linalg.norm(truth[frames, 3:6] - truth[frames, 3:6].mean(axis=0), axis=1).max()
     assert motion > 0.05
@@ -254,10 +297,10 @@ def test_tracker_noise_free_frame_moves_an_exact_state_by_nothing():
     R_then, R_now = rotation_WH([0.05, -0.03, 0.2]), rotation_WH([0.02, 0.04, 0.25])
     p_WH_then, v_true = np.array([1.0, 2.0, 3.0]), np.array([0.5, -0.2, 0.1])
     p_WH_now = p_WH_then + v_true * tau
-    d_then = np.array([7.0, -1.0, 0.5])             # the integral of v̂ at the exposure
-    d_now = d_then + (v_true + b) * tau              # v̂ = v_true + b
+    d_then = np.array([7.0, -1.0, 0.5])  # the integral of v̂ at the exposure
+    d_now = d_then + (v_true + b) * tau  # v̂ = v_true + b
     p_W = P_WT
-    z_then = R_then.T @ (p_W - p_WH_then)            # the point in H at the exposure, exactly
+    z_then = R_then.T @ (p_W - p_WH_then)  # the point in H at the exposure, exactly
     p_C = tracker._R_HC.T @ (z_then - tracker._p_HC)
     p_now = R_now.T @ (p_W - p_WH_now)
     x = np.r_[p_now, np.zeros(3), b]
@@ -277,9 +320,11 @@ def test_tracker_noise_free_frame_moves_an_exact_state_by_nothing():
 def _filter_kernel_cases():
     """The navigation kernels' arguments at a random, moving state (seeded)."""
     from aerial_manip.sensors import nav_kernel
+
     rng = np.random.default_rng(11)
-    nominal = np.r_[0.3, rng.normal(size=6), rotation_WH(rng.normal(scale=0.3, size=3)).ravel(),
-                    rng.normal(scale=1e-3, size=12)]
+    nominal = np.r_[
+        0.3, rng.normal(size=6), rotation_WH(rng.normal(scale=0.3, size=3)).ravel(), rng.normal(scale=1e-3, size=12)
+    ]
     A = rng.normal(scale=0.05, size=(N_ERROR, N_ERROR))
     P = A @ A.T + 1e-6 * np.eye(N_ERROR)
     imu_0 = np.r_[rng.normal(scale=0.2, size=3), [0.3, -0.2, 9.9], rng.normal(scale=0.2, size=3)]
@@ -287,14 +332,17 @@ def _filter_kernel_cases():
     g, q3, gm = np.array([0.0, 0.0, -9.81]), np.full(3, 2e-5), np.array([30.0, 2.7e-5, 900.0, 3.2e-4])
     M, cos_angle = nav_kernel.attitude_prepare(nominal, imu_1[6:9])
     angle = float(np.arccos(np.float64(cos_angle)))
-    coefficients = np.stack([nav_kernel.notch_coefficients(104.7, 200.0, 5.0),
-                             nav_kernel.notch_coefficients(209.4, 200.0, 5.0)])
-    return [(nav_kernel.propagate, (nominal, P, imu_0, imu_1, 0.005, g, q3, q3, 1e-10, 1e-8, gm)),
-            (nav_kernel.attitude_prepare, (nominal, imu_1[6:9].copy())),
-            (nav_kernel.attitude_finish, (nominal, P, M, angle, imu_1[6:9].copy(), 1.4e-8, np.full(3, 1e-9))),
-            (nav_kernel.gps_update, (nominal, P, nominal[1:4] + 0.01, nominal[4:7] - 0.02, 1e-4 * np.eye(6))),
-            (nav_kernel.gps_nis, (nominal, P, nominal[1:4] + 0.01, nominal[4:7] - 0.02, 1e-4 * np.eye(6))),
-            (nav_kernel.notch_apply, (coefficients, rng.normal(size=24), imu_1[0:6].copy(), False))]
+    coefficients = np.stack(
+        [nav_kernel.notch_coefficients(104.7, 200.0, 5.0), nav_kernel.notch_coefficients(209.4, 200.0, 5.0)]
+    )
+    return [
+        (nav_kernel.propagate, (nominal, P, imu_0, imu_1, 0.005, g, q3, q3, 1e-10, 1e-8, gm)),
+        (nav_kernel.attitude_prepare, (nominal, imu_1[6:9].copy())),
+        (nav_kernel.attitude_finish, (nominal, P, M, angle, imu_1[6:9].copy(), 1.4e-8, np.full(3, 1e-9))),
+        (nav_kernel.gps_update, (nominal, P, nominal[1:4] + 0.01, nominal[4:7] - 0.02, 1e-4 * np.eye(6))),
+        (nav_kernel.gps_nis, (nominal, P, nominal[1:4] + 0.01, nominal[4:7] - 0.02, 1e-4 * np.eye(6))),
+        (nav_kernel.notch_apply, (coefficients, rng.normal(size=24), imu_1[0:6].copy(), False)),
+    ]
 
 
 @pytest.mark.parametrize("index", range(6))

@@ -45,8 +45,9 @@ def test_position_loop_at_hover_and_with_an_error(setup):
     controller = PositionController(model, scenario.helicopter_control)
     assert controller.ToAutoDiffXdMaybe() is not None
     context = _fix(controller, {"fuselage_state": np.zeros(12), "position_target": np.zeros(3)})
-    np.testing.assert_allclose(controller.GetOutputPort("lift_command").Eval(context),
-                               [model.total_mass_kg * G], rtol=1e-12)
+    np.testing.assert_allclose(
+        controller.GetOutputPort("lift_command").Eval(context), [model.total_mass_kg * G], rtol=1e-12
+    )
     np.testing.assert_allclose(controller.GetOutputPort("attitude_target").Eval(context), [0, 0], atol=1e-15)
     # 1 m behind the target (x) and moving sideways: pitch forward, roll against the motion.
     state = np.zeros(12)
@@ -59,14 +60,14 @@ def test_position_loop_at_hover_and_with_an_error(setup):
     np.testing.assert_allclose(pitch, np.arctan2(f[0], f[2]), rtol=1e-12)
     np.testing.assert_allclose(roll, np.arctan2(-f[1], np.hypot(f[0], f[2])), rtol=1e-12)
     assert pitch > 0 and roll > 0  # +pitch tilts the lift toward +x; +roll toward -y
-    np.testing.assert_allclose(controller.GetOutputPort("lift_command").Eval(context),
-                               [np.linalg.norm(f)], rtol=1e-12)
+    np.testing.assert_allclose(controller.GetOutputPort("lift_command").Eval(context), [np.linalg.norm(f)], rtol=1e-12)
 
 
 def test_position_integral_discrete_and_continuous(setup):
     scenario, model = setup
-    gains = dataclasses.replace(scenario.helicopter_control, k_i_1_s3=0.2, integral_error_limit_m=0.5,
-                                integral_limit_m_s2=1.0)
+    gains = dataclasses.replace(
+        scenario.helicopter_control, k_i_1_s3=0.2, integral_error_limit_m=0.5, integral_limit_m_s2=1.0
+    )
     h = 0.02
     discrete = PositionController(model, gains, h)
     error = np.array([0.3, -0.8, 0.1])  # the y error beyond the 0.5 m clip
@@ -76,11 +77,17 @@ def test_position_integral_discrete_and_continuous(setup):
     state = discrete.EvalUniquePeriodicDiscreteUpdate(context)
     np.testing.assert_allclose(state.get_vector().CopyToVector(), h * np.array([0.3, -0.5, 0.1]), rtol=1e-15)
     context.SetDiscreteState(np.array([1.0, -2.0, 100.0]))
-    np.testing.assert_allclose(discrete.GetOutputPort("acceleration_target").Eval(context),
-                               gains.k_p_1_s2 * error + 0.2 * np.array([1.0, -2.0, 100.0]), rtol=1e-15)
+    np.testing.assert_allclose(
+        discrete.GetOutputPort("acceleration_target").Eval(context),
+        gains.k_p_1_s2 * error + 0.2 * np.array([1.0, -2.0, 100.0]),
+        rtol=1e-15,
+    )
     # Anti-windup: z is held within integral_limit / k_i = 5 m s.
-    np.testing.assert_allclose(discrete.EvalUniquePeriodicDiscreteUpdate(context).get_vector().CopyToVector(),
-                               [1.0 + h * 0.3, -2.0 - h * 0.5, 5.0], rtol=1e-15)
+    np.testing.assert_allclose(
+        discrete.EvalUniquePeriodicDiscreteUpdate(context).get_vector().CopyToVector(),
+        [1.0 + h * 0.3, -2.0 - h * 0.5, 5.0],
+        rtol=1e-15,
+    )
     continuous = PositionController(model, gains)
     context = _fix(continuous, {"fuselage_state": np.zeros(12), "position_target": error})
     context.SetContinuousState([0.0, -5.0, 0.0])
@@ -92,8 +99,9 @@ def test_position_integral_discrete_and_continuous(setup):
     moving[9] = 0.5
     context = _fix(discrete, {"fuselage_state": moving, "position_target": error})
     context.SetDiscreteState(np.array([1.0, -2.0, 3.0]))
-    np.testing.assert_allclose(discrete.EvalUniquePeriodicDiscreteUpdate(context).get_vector().CopyToVector(),
-                               [1.0, -2.0, 3.0], rtol=0)
+    np.testing.assert_allclose(
+        discrete.EvalUniquePeriodicDiscreteUpdate(context).get_vector().CopyToVector(), [1.0, -2.0, 3.0], rtol=0
+    )
     # k_i = 0 (the paper's PD): no state at all.
     assert PositionController(model, scenario.helicopter_control, h).CreateDefaultContext().num_total_states() == 0
 
@@ -112,8 +120,7 @@ def test_block_D_inverts_the_rotational_dynamics(setup):
     tau = inverse_rotational_dynamics(model, u, u_dot)
     I, h = model.I, model.h_rotor
     # The helicopter alone: I u̇ = τ − u × (I u) − u × h.
-    np.testing.assert_allclose(np.linalg.solve(I, tau - np.cross(u, I @ u) - np.cross(u, h)), u_dot,
-                               rtol=1e-12)
+    np.testing.assert_allclose(np.linalg.solve(I, tau - np.cross(u, I @ u) - np.cross(u, h)), u_dot, rtol=1e-12)
 
 
 def test_block_D_of_the_lumped_rotor_is_the_gyroscopic_one_to_the_bit(airframe_name):
@@ -130,8 +137,7 @@ def test_block_D_of_the_lumped_rotor_is_the_gyroscopic_one_to_the_bit(airframe_n
     rng = np.random.default_rng(15)
     for _ in range(20):
         u, u_dot = rng.normal(scale=0.5, size=3), rng.normal(scale=5.0, size=3)
-        np.testing.assert_array_equal(inverse_rotational_dynamics(model, u, u_dot),
-                                      I @ u_dot + cross3(u, I @ u + h))
+        np.testing.assert_array_equal(inverse_rotational_dynamics(model, u, u_dot), I @ u_dot + cross3(u, I @ u + h))
         np.testing.assert_array_equal(rotor_rate_torque(model, u), cross3(u, h))
 
 
@@ -144,14 +150,16 @@ def test_block_D_of_the_flapping_rotor_cancels_its_quasi_steady_rate_moment(airf
     model = HelicopterModel.from_plant(am, scenario)
     layout = rotor_layout(am, scenario.rotor)
     C = FlappingRotorDynamics(layout, scenario.rotor).quasi_steady_rate_moment_H(
-        model.total_mass_kg * G * layout.thrust_per_lift)
+        model.total_mass_kg * G * layout.thrust_per_lift
+    )
     np.testing.assert_allclose(model.rotor_rate_moment, C, rtol=0, atol=1e-12 * np.abs(C).max())
     # Most of it is on-axis damping (main–tail: −213 N m s/rad roll and pitch).
     assert model.rotor_rate_damping[0, 0] < -150.0 and model.rotor_rate_damping[1, 1] < -150.0
     I = model.I
     u, u_dot = np.array([0.3, -0.2, 0.1]), np.array([1.0, 2.0, -0.5])
-    np.testing.assert_allclose(inverse_rotational_dynamics(model, u, u_dot),
-                               I @ u_dot + np.cross(u, I @ u) - C @ u, rtol=1e-12)
+    np.testing.assert_allclose(
+        inverse_rotational_dynamics(model, u, u_dot), I @ u_dot + np.cross(u, I @ u) - C @ u, rtol=1e-12
+    )
     scenario.helicopter_control.decoupling_rotor_model = "lumped"
     mismatched = HelicopterModel.from_plant(am, scenario)
     np.testing.assert_array_equal(mismatched.h_rotor, layout.angular_momentum_H(scenario.rotor))
@@ -161,6 +169,7 @@ def test_block_D_of_the_flapping_rotor_cancels_its_quasi_steady_rate_moment(airf
 def test_q_inverse_at_level_is_the_identity_and_handles_tilt():
     np.testing.assert_allclose(euler_rates_to_body_rates([0, 0, 0], [0.1, 0.2, 0.3]), [0.1, 0.2, 0.3])
     from pydrake.math import RollPitchYaw
+
     rpy = RollPitchYaw([0.2, -0.3, 0.5])
     rpy_dot = np.array([0.4, -0.1, 0.7])
     expected = rpy.CalcAngularVelocityInChildFromRpyDt(rpy_dot)
@@ -201,8 +210,7 @@ def test_compensator_torque_about_the_helicopter_com(setup):
     p_Hm = np.asarray(model.p_Hm_H)
     # Torque about Ho of the wrench applied at m: T + (p_Hm × F) = F × (−p_Hm) + T.
     expected = R_Hm @ wrench_m[:3] + np.cross(p_Hm, R_Hm @ wrench_m[3:])
-    np.testing.assert_allclose(compensator.GetOutputPort("compensation_torque").Eval(context), expected,
-                               rtol=1e-12)
+    np.testing.assert_allclose(compensator.GetOutputPort("compensation_torque").Eval(context), expected, rtol=1e-12)
 
 
 def test_yaw_loop_turns_the_short_way(setup):
@@ -215,16 +223,21 @@ def test_yaw_loop_turns_the_short_way(setup):
     # 20° to go through ±180°: a positive torque, not a 340° turn the other way.
     torque = controller.GetOutputPort("yaw_torque_command").Eval(context)[0]
     gains = scenario.helicopter_control
-    np.testing.assert_allclose(torque, model.I[2, 2] * gains.k_yaw_rate_1_s * gains.k_yaw_1_s * np.radians(20),
-                               rtol=1e-9)
+    np.testing.assert_allclose(
+        torque, model.I[2, 2] * gains.k_yaw_rate_1_s * gains.k_yaw_1_s * np.radians(20), rtol=1e-9
+    )
 
 
 def test_unknown_decoupling_is_rejected():
     from aerial_manip.core.config import ConfigError
+
     with pytest.raises(ConfigError, match=r"helicopter_control\.decoupling: unknown decoupling 'E'"):
         scenario_for("main_tail", helicopter_control={"decoupling": "E"})
-    with pytest.raises(ConfigError, match=r"helicopter_control\.decoupling_rotor_model: unknown rotor model "
-                                          r"'flapping'; allowed: same, lumped"):
+    with pytest.raises(
+        ConfigError,
+        match=r"helicopter_control\.decoupling_rotor_model: unknown rotor model "
+        r"'flapping'; allowed: same, lumped",
+    ):
         scenario_for("main_tail", helicopter_control={"decoupling_rotor_model": "flapping"})
     with pytest.raises(ConfigError, match=r"helicopter_control\.k_v_1_s: must be finite and > 0"):
         scenario_for("main_tail", helicopter_control={"k_v_1_s": -1.0})

@@ -25,8 +25,7 @@ def _trimmed(airframe="main_tail", **control):
     return hover, trim_hover(hover)
 
 
-@pytest.mark.parametrize("decoupling, compensator", [("none", False), ("D", False), ("D", True),
-                                                     ("D_tilde", False)])
+@pytest.mark.parametrize("decoupling, compensator", [("none", False), ("D", False), ("D", True), ("D_tilde", False)])
 def test_trim_is_an_exact_equilibrium_and_asymptotically_stable(airframe_name, decoupling, compensator):
     hover, trim = _trimmed(airframe_name, decoupling=decoupling, compensator=compensator)
     assert trim.residual <= 1e-9
@@ -41,8 +40,7 @@ def test_trim_is_an_exact_equilibrium_and_asymptotically_stable(airframe_name, d
 def test_compensator_and_d_tilde_remove_the_arm_cog_offset():
     """Without C, the bent arm's CoG torque costs a steady position error (about 0.1 m)."""
     offsets = {}
-    for key, control in {"D": {}, "D+C": {"compensator": True},
-                         "D_tilde": {"decoupling": "D_tilde"}}.items():
+    for key, control in {"D": {}, "D+C": {"compensator": True}, "D_tilde": {"decoupling": "D_tilde"}}.items():
         hover, trim = _trimmed(**control)
         offsets[key] = np.linalg.norm(hover.fuselage_state(trim.context)[3:6])
     assert offsets["D"] > 0.05, offsets
@@ -63,12 +61,15 @@ def test_two_metre_step_settles():
 
 
 def test_ninety_degree_phase_shift_without_decoupling():
-    """A roll step on the spinning main rotor mostly makes pitch rate; D removes it."""
+    """A roll step on the spinning main rotor mostly makes pitch rate; D removes it. The
+    roll steps integrated at accuracy 1e-3 (the ratio's default 1e-6 costs 4× as much):
+    measured 1.5146, 0.07097, 6.52e-4, 6.01e-4 against 1.5138, 0.07098, 6.52e-4, 6.01e-4
+    at 1e-6, far inside the margins below."""
     ratios = {}
     for airframe in ("main_tail", "flettner"):
         for decoupling in ("none", "D"):
             hover, trim = _trimmed(airframe, decoupling=decoupling)
-            ratios[airframe, decoupling] = cross_coupling_ratio(hover, trim)
+            ratios[airframe, decoupling] = cross_coupling_ratio(hover, trim, accuracy=1e-3)
     assert ratios["main_tail", "none"] > 1.3, ratios
     assert ratios["flettner", "none"] < 0.05 * ratios["main_tail", "none"], ratios
     assert ratios["main_tail", "D"] < 0.1, ratios
@@ -76,8 +77,7 @@ def test_ninety_degree_phase_shift_without_decoupling():
 
 @pytest.mark.parametrize("spin", [1, -1])
 def test_phase_shift_sign_follows_the_spin_direction(spin):
-    scenario = scenario_for("main_tail", helicopter_control={"decoupling": "none"},
-                            rotor={"spin_direction": spin})
+    scenario = scenario_for("main_tail", helicopter_control={"decoupling": "none"}, rotor={"spin_direction": spin})
     hover = make_hover_diagram(scenario)
     trim = trim_hover(hover)
     opened = make_hover_diagram(scenario, open_attitude_loop=True)
@@ -135,8 +135,9 @@ def test_hover_study_writes_its_summary(tmp_path):
     assert len(summary["eigenvalues"]) == summary["num_states"] == 30
     assert summary["max_real_part"] == max(real for real, _ in summary["eigenvalues"]) < -0.1
     np.testing.assert_array_equal(study.target, [1.0, 0.0, 0.0])  # the step from the commanded origin
-    np.testing.assert_allclose(summary["position_error_final_m"],
-                               np.linalg.norm(run.fuselage_state[-1, 3:6] - study.target), rtol=1e-12)
+    np.testing.assert_allclose(
+        summary["position_error_final_m"], np.linalg.norm(run.fuselage_state[-1, 3:6] - study.target), rtol=1e-12
+    )
     metrics = step_metrics(run.time, run.fuselage_state[:, 3:6], study.target)
     assert {k: summary[k] for k in metrics} == metrics
     assert summary["max_joint_torque_Nm"] == np.abs(run.arm_torque).max() > 0
@@ -161,6 +162,19 @@ def test_a_hover_diagram_simulates_more_than_once_and_is_deterministic():
     assert first.time[-1] == pytest.approx(0.5, abs=1e-9)
 
 
+def test_a_fixed_step_hover_logs_the_steps_on_its_grid_as_they_are():
+    """With fixed 5 ms steps a 10 ms log records every other step: the same samples as a
+    5 ms log's every other row (the steps are the same; the grid times and the steps' times
+    may differ by an ulp, so the values by ~1e-16 of their size)."""
+    hover, trim = _trimmed()
+    coarse = simulate_hover(hover, trim.context, 0.5, position_target=[1.0, 0.0, 0.0])
+    fine = simulate_hover(hover, trim.context, 0.5, position_target=[1.0, 0.0, 0.0], log_period_s=0.005)
+    np.testing.assert_allclose(coarse.time, fine.time[::2], rtol=0, atol=1e-12)
+    for name in ("fuselage_state", "arm_state", "ft_wrench", "arm_torque"):
+        a, b = getattr(coarse, name), getattr(fine, name)[::2]
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * np.abs(b).max(), err_msg=name)
+
+
 def test_contexts_stay_usable_after_a_simulation():
     hover, trim = _trimmed()
     simulate_hover(hover, trim.context, 0.2)
@@ -176,9 +190,12 @@ def test_turbulent_hover_trims_as_calm_and_its_loads_enter_the_linearisation():
     windy = make_hover_diagram(scenario_for("main_tail", turbulence={"enabled": True}))
     trim = trim_hover(windy)
     assert trim.residual <= 1e-9
-    np.testing.assert_allclose(trim.context.get_continuous_state_vector().CopyToVector(),
-                               calm_trim.context.get_continuous_state_vector().CopyToVector(), rtol=1e-12,
-                               atol=1e-12)  # the state holds ~1e3 N lags: atol alone was below their last bit
+    np.testing.assert_allclose(
+        trim.context.get_continuous_state_vector().CopyToVector(),
+        calm_trim.context.get_continuous_state_vector().CopyToVector(),
+        rtol=1e-12,
+        atol=1e-12,
+    )  # the state holds ~1e3 N lags: atol alone was below their last bit
     (calm_linear, names), (linear, windy_names) = linearize_hover(calm, calm_trim), linearize_hover(windy, trim)
     assert windy_names == names
     delta = linear.A() - calm_linear.A()
@@ -196,12 +213,18 @@ def test_turbulent_hover_trims_as_calm_and_its_loads_enter_the_linearisation():
     dW_dv = np.kron(np.eye(2), R_WH) @ ExtractGradient(autodiff.GetOutputPort("wrench_H").Eval(ad_context))[:, 6:]
     am = windy.am
     plant_context = am.plant.GetMyContextFromRoot(trim.context)
-    J_V = am.plant.CalcJacobianSpatialVelocity(plant_context, JacobianWrtVariable.kV, am.fuselage.body_frame(),
-                                                np.zeros(3), am.plant.world_frame(), am.plant.world_frame())
+    J_V = am.plant.CalcJacobianSpatialVelocity(
+        plant_context,
+        JacobianWrtVariable.kV,
+        am.fuselage.body_frame(),
+        np.zeros(3),
+        am.plant.world_frame(),
+        am.plant.world_frame(),
+    )
     expected = np.zeros_like(delta)
     rows = [names.index(f"plant:{v}") for v in am.plant.GetVelocityNames(False)]
     start = am.floating_joint.velocity_start()
-    columns = rows[start:start + 6]
+    columns = rows[start : start + 6]
     expected[np.ix_(rows, columns)] = np.linalg.solve(am.plant.CalcMassMatrix(plant_context), J_V.T @ dW_dv)
     assert np.abs(expected).max() > 0.1  # the heave damping alone: K_ax / m ≈ 0.36 /s
     np.testing.assert_allclose(delta, expected, rtol=0, atol=1e-9)
@@ -259,8 +282,9 @@ def test_a_position_integral_adds_the_roots_of_each_axis_characteristic_polynomi
     g = scenario.helicopter_control
     vertical = np.roots([1.0, g.k_v_1_s, g.k_p_1_s2, g.k_i_1_s3])
     k_att = g.k_u_1_s * g.k_q_1_s
-    quintic = np.polyadd(np.polymul([1.0, 0.0, 0.0, 0.0], [1.0, g.k_u_1_s, k_att]),
-                         k_att * np.array([g.k_v_1_s, g.k_p_1_s2, g.k_i_1_s3]))
+    quintic = np.polyadd(
+        np.polymul([1.0, 0.0, 0.0, 0.0], [1.0, g.k_u_1_s, k_att]), k_att * np.array([g.k_v_1_s, g.k_p_1_s2, g.k_i_1_s3])
+    )
     horizontal = sorted(np.roots(quintic), key=abs)[:3]  # the slow three; the other two are the cascade's own
     eigenvalues, vectors = np.linalg.eig(result.linear.A())
     axis_of = np.argmax(np.abs(vectors[integral, :]), axis=0)
@@ -282,6 +306,7 @@ def test_a_position_integral_adds_the_roots_of_each_axis_characteristic_polynomi
 
 def test_only_drakes_blow_up_errors_end_a_hover_run_as_a_divergence():
     from aerial_manip.core.safety import divergence_error
+
     assert divergence_error(RuntimeError("Error control wants to select step smaller than minimum allowed (1e-14)"))
     assert divergence_error(RuntimeError("Detected NaN in applied generalized force input port of plant"))
     # Anything else is a modelling error, which simulate_hover lets propagate.

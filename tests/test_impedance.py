@@ -52,8 +52,9 @@ def fix_inputs(controller, arm_state, fuselage_state=None, target=None):
     return context
 
 
-def fixed_base_loop(config, q0, *, target_offset_W=(0.0, 0.0, 0.0), target_q=None, force_W=None,
-                    torque_W=None, log_period_s=0.01):
+def fixed_base_loop(
+    config, q0, *, target_offset_W=(0.0, 0.0, 0.0), target_q=None, force_W=None, torque_W=None, log_period_s=0.01
+):
     """Fixed fuselage (at the world origin) + arm under the impedance controller; the
     target is the initial tcp pose (or the tcp pose at joint angles ``target_q``) shifted
     by ``target_offset_W``; an optional constant wrench acts at the tcp.
@@ -66,21 +67,29 @@ def fixed_base_loop(config, q0, *, target_offset_W=(0.0, 0.0, 0.0), target_q=Non
     target = controller.ee_target_here(np.zeros(12), np.r_[q0 if target_q is None else target_q, np.zeros(7)])
     target[0:3] += target_offset_W
     builder.Connect(plant.get_state_output_port(am.arm), controller.GetInputPort("arm_state"))
-    builder.Connect(builder.AddNamedSystem("fuselage_pose", ConstantVectorSource(np.zeros(12))).get_output_port(),
-                    controller.GetInputPort("fuselage_state"))
-    builder.Connect(builder.AddNamedSystem("ee_target", ConstantVectorSource(target)).get_output_port(),
-                    controller.GetInputPort("ee_target"))
+    builder.Connect(
+        builder.AddNamedSystem("fuselage_pose", ConstantVectorSource(np.zeros(12))).get_output_port(),
+        controller.GetInputPort("fuselage_state"),
+    )
+    builder.Connect(
+        builder.AddNamedSystem("ee_target", ConstantVectorSource(target)).get_output_port(),
+        controller.GetInputPort("ee_target"),
+    )
     builder.Connect(controller.GetOutputPort("arm_torque"), plant.get_actuation_input_port(am.arm))
     if force_W is not None or torque_W is not None:
         wrench = ExternallyAppliedSpatialForce()
         wrench.body_index = am.frame_E.body().index()
         wrench.p_BoBq_B = am.frame_E.GetFixedPoseInBodyFrame().translation()
-        wrench.F_Bq_W = SpatialForce(np.zeros(3) if torque_W is None else np.asarray(torque_W, float),
-                                     np.zeros(3) if force_W is None else np.asarray(force_W, float))
+        wrench.F_Bq_W = SpatialForce(
+            np.zeros(3) if torque_W is None else np.asarray(torque_W, float),
+            np.zeros(3) if force_W is None else np.asarray(force_W, float),
+        )
         source = builder.AddNamedSystem("tcp_wrench", ConstantValueSource(AbstractValue.Make([wrench])))
         builder.Connect(source.get_output_port(), plant.get_applied_spatial_force_input_port())
-    logs = {name: LogVectorOutput(controller.GetOutputPort(name), builder, log_period_s)
-            for name in ("ee_position_error", "cog_distance", "arm_torque")}
+    logs = {
+        name: LogVectorOutput(controller.GetOutputPort(name), builder, log_period_s)
+        for name in ("ee_position_error", "cog_distance", "arm_torque")
+    }
     logs["arm_state"] = LogVectorOutput(plant.get_state_output_port(am.arm), builder, log_period_s)
     diagram = builder.Build()
     simulator = Simulator(diagram)
@@ -99,19 +108,25 @@ def tcp_pose(handles, simulator):
 
 def R_Wm_of(am):
     plant = am.plant
-    return plant.CalcRelativeTransform(plant.CreateDefaultContext(), plant.world_frame(),
-                                       am.frame_m).rotation().matrix()
+    return (
+        plant.CalcRelativeTransform(plant.CreateDefaultContext(), plant.world_frame(), am.frame_m).rotation().matrix()
+    )
 
 
 # ---------------------------------------------------------------------------- contracts
 
+
 @pytest.mark.parametrize("mode", ["plane", "yaw_axis"])
 def test_ports_state_and_scalar_conversion(mode):
     controller = CartesianImpedanceController(scenario_for("flettner"), ImpedanceConfig(mode=mode))
-    inputs = {controller.get_input_port(i).get_name(): controller.get_input_port(i).size()
-              for i in range(controller.num_input_ports())}
-    outputs = {controller.get_output_port(i).get_name(): controller.get_output_port(i).size()
-               for i in range(controller.num_output_ports())}
+    inputs = {
+        controller.get_input_port(i).get_name(): controller.get_input_port(i).size()
+        for i in range(controller.num_input_ports())
+    }
+    outputs = {
+        controller.get_output_port(i).get_name(): controller.get_output_port(i).size()
+        for i in range(controller.num_output_ports())
+    }
     assert inputs == {"arm_state": 14, "fuselage_state": 12, "ee_target": 12}
     expected = {"arm_torque": 7, "ee_position_error": 3, "cog_distance": 1, "ee_position_m": 3}
     if mode == "yaw_axis":
@@ -152,9 +167,10 @@ def test_autodiff_matches_float_and_finite_differences():
         plus, minus = arm.copy(), arm.copy()
         plus[j] += step
         minus[j] -= step
-        numeric = (controller.GetOutputPort("arm_torque").Eval(fix_inputs(controller, plus, fuselage, target))
-                   - controller.GetOutputPort("arm_torque").Eval(fix_inputs(controller, minus, fuselage, target))
-                   ) / (2 * step)
+        numeric = (
+            controller.GetOutputPort("arm_torque").Eval(fix_inputs(controller, plus, fuselage, target))
+            - controller.GetOutputPort("arm_torque").Eval(fix_inputs(controller, minus, fuselage, target))
+        ) / (2 * step)
         np.testing.assert_allclose(gradient[:, j], numeric, rtol=1e-5, atol=1e-5)
 
 
@@ -177,8 +193,7 @@ def test_at_the_target_at_rest_the_torque_is_gravity_compensation_at_the_measure
 def test_cartesian_spring_pulls_toward_the_target_with_gains_in_the_base_frame():
     """τ − g = J_qᵀ [R_Wm K R_mW δ; R_Wm K_R R_mW e_R] with J_q from an independent plant."""
     scenario = fixed_scenario()
-    config = ImpedanceConfig(stiffness_diag=[500.0, 900.0, 1300.0, 30.0, 50.0, 70.0],
-                             cog_stiffness_N_m=0.0)
+    config = ImpedanceConfig(stiffness_diag=[500.0, 900.0, 1300.0, 30.0, 50.0, 70.0], cog_stiffness_N_m=0.0)
     controller = CartesianImpedanceController(scenario, config)
     q = np.array([0.1, 0.6, 0.2, -1.2, 0.1, 0.9, 0.0])
     arm = np.r_[q, np.zeros(7)]
@@ -190,8 +205,9 @@ def test_cartesian_spring_pulls_toward_the_target_with_gains_in_the_base_frame()
     plant = am.plant
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, am.arm, q)
-    J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, am.frame_E, np.zeros(3),
-                                          plant.world_frame(), plant.world_frame())
+    J = plant.CalcJacobianSpatialVelocity(
+        context, JacobianWrtVariable.kV, am.frame_E, np.zeros(3), plant.world_frame(), plant.world_frame()
+    )
     R = R_Wm_of(am)
     K_v = R @ np.diag(config.stiffness_diag[:3]) @ R.T
     K_w = R @ np.diag(config.stiffness_diag[3:]) @ R.T
@@ -233,11 +249,11 @@ def test_torques_are_clipped_to_the_effort_limits():
 
 # ----------------------------------------------------------------- closed loop, fixed base
 
+
 def test_static_stiffness_on_a_fixed_base():
     """A constant tcp force F (and separately a torque) displaces the tcp by K⁻¹F, ±2 %.
     The CoG term is off so that the null-space torque vanishes at rest (no leak)."""
-    config = ImpedanceConfig(stiffness_diag=[800.0, 1200.0, 1000.0, 60.0, 80.0, 70.0],
-                             cog_stiffness_N_m=0.0)
+    config = ImpedanceConfig(stiffness_diag=[800.0, 1200.0, 1000.0, 60.0, 80.0, 70.0], cog_stiffness_N_m=0.0)
     q0 = fixed_scenario().initial_arm_pose()
     force = np.array([10.0, -6.0, 8.0])  # N, in W
     simulator, h = fixed_base_loop(config, q0, force_W=force)
@@ -288,8 +304,7 @@ def test_null_space_torque_exerts_no_task_force(mode):
         assert scale > 1e-3
         worst = max(worst, np.linalg.norm(residual) / scale)
         terms = damped.torque_terms(fix_inputs(damped, arm, fuselage, target))
-        assert (np.linalg.norm(terms["null_space" + suffix])
-                <= np.linalg.norm(terms["cog" + suffix]) * (1 + 1e-12))
+        assert np.linalg.norm(terms["null_space" + suffix]) <= np.linalg.norm(terms["cog" + suffix]) * (1 + 1e-12)
         checked += 1
     assert worst < 1e-9, worst
 
@@ -365,6 +380,7 @@ def test_protection_wall_repels_and_lets_the_end_effector_slide():
 
 # ------------------------------------------------------------------ hover, 8-DoF yaw axis
 
+
 def hover_with_impedance(mode, q0, duration_s, target_offset_W=(0.0, 0.0, 0.0)):
     """The Flettner hovering under its helicopter loops with the arm under the impedance
     controller holding the tcp at its initial world pose (moved by ``target_offset_W``,
@@ -375,23 +391,30 @@ def hover_with_impedance(mode, q0, duration_s, target_offset_W=(0.0, 0.0, 0.0)):
     am = add_aerial_manipulator(builder, scenario)
     plant = am.plant
     helicopter = add_helicopter(builder, am, scenario)
-    controller = builder.AddNamedSystem("arm.impedance", CartesianImpedanceController(
-        scenario, ImpedanceConfig(mode=mode)))
+    controller = builder.AddNamedSystem(
+        "arm.impedance", CartesianImpedanceController(scenario, ImpedanceConfig(mode=mode))
+    )
     fuselage = plant.get_state_output_port(am.airframe)
     builder.Connect(plant.get_state_output_port(am.arm), controller.GetInputPort("arm_state"))
     builder.Connect(fuselage, controller.GetInputPort("fuselage_state"))
     builder.Connect(controller.GetOutputPort("arm_torque"), plant.get_actuation_input_port(am.arm))
     target = controller.ee_target_here(np.zeros(12), np.r_[q0, np.zeros(7)])
     target[:3] += target_offset_W
-    builder.Connect(builder.AddNamedSystem("ee_target", ConstantVectorSource(target)).get_output_port(),
-                    controller.GetInputPort("ee_target"))
-    builder.Connect(builder.AddNamedSystem("position_target", ConstantVectorSource(np.zeros(3))).get_output_port(),
-                    helicopter.position.GetInputPort("position_target"))
+    builder.Connect(
+        builder.AddNamedSystem("ee_target", ConstantVectorSource(target)).get_output_port(),
+        controller.GetInputPort("ee_target"),
+    )
+    builder.Connect(
+        builder.AddNamedSystem("position_target", ConstantVectorSource(np.zeros(3))).get_output_port(),
+        helicopter.position.GetInputPort("position_target"),
+    )
     if mode == "yaw_axis":
         builder.Connect(controller.GetOutputPort("yaw_target"), helicopter.yaw.GetInputPort("yaw_target"))
     else:
-        builder.Connect(builder.AddNamedSystem("yaw_target", ConstantVectorSource([0.0])).get_output_port(),
-                        helicopter.yaw.GetInputPort("yaw_target"))
+        builder.Connect(
+            builder.AddNamedSystem("yaw_target", ConstantVectorSource([0.0])).get_output_port(),
+            helicopter.yaw.GetInputPort("yaw_target"),
+        )
     log = LogVectorOutput(fuselage, builder, 0.05)
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
@@ -432,15 +455,20 @@ def test_yaw_target_integrates_the_yaw_joint_torque():
     tau_psi = controller.torque_terms(context)["yaw_torque"]
     assert abs(tau_psi) > 0.1  # N m: the CoG is 0.05 m off the axis and not in balance
     rate = controller.EvalTimeDerivatives(context).CopyToVector()[0]
-    np.testing.assert_allclose(rate, np.clip(tau_psi / config.yaw_joint_damping_N_m_s_rad,
-                                             -config.yaw_rate_limit_rad_s, config.yaw_rate_limit_rad_s),
-                               rtol=1e-12)
+    np.testing.assert_allclose(
+        rate,
+        np.clip(
+            tau_psi / config.yaw_joint_damping_N_m_s_rad, -config.yaw_rate_limit_rad_s, config.yaw_rate_limit_rad_s
+        ),
+        rtol=1e-12,
+    )
     # Anti-windup: a target leading the yaw beyond the limit in the rate's direction holds.
     controller.set_yaw_target(context, 0.4 + np.sign(rate) * (config.yaw_offset_limit_rad + 0.01))
     assert controller.EvalTimeDerivatives(context).CopyToVector()[0] == 0.0
 
 
 # ------------------------------------------------------------------------- torque lag
+
 
 def test_joint_torque_lag():
     lag = JointTorqueLag(0.005)
@@ -451,8 +479,7 @@ def test_joint_torque_lag():
     command = np.array([1.0, -2.0, 3.0, 0.0, 5.0, -6.0, 7.0])
     lag.GetInputPort("torque_command").FixValue(context, command)
     context.SetContinuousState(0.5 * command)
-    np.testing.assert_allclose(lag.EvalTimeDerivatives(context).CopyToVector(), 0.5 * command / 0.005,
-                               rtol=1e-12)
+    np.testing.assert_allclose(lag.EvalTimeDerivatives(context).CopyToVector(), 0.5 * command / 0.005, rtol=1e-12)
     np.testing.assert_allclose(lag.GetOutputPort("torque").Eval(context), 0.5 * command, rtol=1e-15)
     with pytest.raises(ConfigError, match=r"impedance\.torque_lag_s"):
         JointTorqueLag(0.0)
@@ -469,40 +496,51 @@ def test_discrete_joint_torque_lag_is_the_exact_sampled_lag():
     lag.GetInputPort("torque_command").FixValue(context, command)
     simulator = Simulator(lag, context)
     simulator.AdvanceTo(0.0105)  # updates at 0, 1, ..., 10 ms: 11 steps
-    np.testing.assert_allclose(lag.GetOutputPort("torque").Eval(context),
-                               command * (1.0 - np.exp(-0.011 / tau_s)), rtol=1e-12)
+    np.testing.assert_allclose(
+        lag.GetOutputPort("torque").Eval(context), command * (1.0 - np.exp(-0.011 / tau_s)), rtol=1e-12
+    )
 
 
 # ---------------------------------------------------------------------------- config
 
+
 def test_config_loads_from_yaml_with_real_types():
-    config = yaml_load_typed(schema=ImpedanceConfig, data="""
+    config = yaml_load_typed(
+        schema=ImpedanceConfig,
+        data="""
 mode: yaw_axis
 stiffness_diag: [1000, 1000, 900, 50, 50, 40]
 wall: {enabled: true, offset_m: 0.2}
-""", defaults=ImpedanceConfig())
+""",
+        defaults=ImpedanceConfig(),
+    )
     assert config.mode == "yaw_axis" and config.stiffness_diag[2] == 900.0
     assert config.wall.enabled and config.wall.offset_m == 0.2 and config.wall.normal_m == [0.0, 0.0, 1.0]
     assert config.validate() is config
 
 
-@pytest.mark.parametrize("change, message", [
-    (dict(mode="flying"), r"impedance\.mode: unknown mode 'flying'"),
-    (dict(stiffness_diag=[800.0, 800.0, -1.0, 60.0, 60.0, 60.0]),
-     r"impedance\.stiffness_diag\[2\]: must be > 0 \(K_x symmetric positive definite\)"),
-    (dict(damping_diag=[60.0, 60.0, 60.0, 4.0, 0.0, 4.0]), r"impedance\.damping_diag\[4\]: must be > 0"),
-    (dict(stiffness_diag=[800.0] * 5), r"impedance\.stiffness_diag: expected 6 values, got 5"),
-    (dict(damping_diag=[60.0] * 7), r"impedance\.damping_diag: expected 6 values, got 7"),
-    (dict(cog_stiffness_N_m=-5.0), r"impedance\.cog_stiffness_N_m: must be finite and >= 0"),
-    (dict(cog_damping_N_s_m=float("nan")), r"impedance\.cog_damping_N_s_m"),
-    (dict(pinv_damping=-0.1), r"impedance\.pinv_damping"),
-    (dict(plane_normal_H=[0.0, 0.0, 0.0]), r"impedance\.plane_normal_H: must not be the zero vector"),
-    (dict(torque_limit_fraction=1.5), r"impedance\.torque_limit_fraction: must be in \(0, 1\]"),
-    (dict(yaw_joint_damping_N_m_s_rad=0.0), r"impedance\.yaw_joint_damping_N_m_s_rad"),
-    (dict(cog_force_point="wrist"), r"impedance\.cog_force_point: unknown point 'wrist'"),
-    (dict(wall=ProtectionWallConfig(stiffness_N_m=-1.0)), r"impedance\.wall\.stiffness_N_m"),
-    (dict(wall=ProtectionWallConfig(normal_m=[1.0, 0.0])), r"impedance\.wall\.normal_m: expected 3 values"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (dict(mode="flying"), r"impedance\.mode: unknown mode 'flying'"),
+        (
+            dict(stiffness_diag=[800.0, 800.0, -1.0, 60.0, 60.0, 60.0]),
+            r"impedance\.stiffness_diag\[2\]: must be > 0 \(K_x symmetric positive definite\)",
+        ),
+        (dict(damping_diag=[60.0, 60.0, 60.0, 4.0, 0.0, 4.0]), r"impedance\.damping_diag\[4\]: must be > 0"),
+        (dict(stiffness_diag=[800.0] * 5), r"impedance\.stiffness_diag: expected 6 values, got 5"),
+        (dict(damping_diag=[60.0] * 7), r"impedance\.damping_diag: expected 6 values, got 7"),
+        (dict(cog_stiffness_N_m=-5.0), r"impedance\.cog_stiffness_N_m: must be finite and >= 0"),
+        (dict(cog_damping_N_s_m=float("nan")), r"impedance\.cog_damping_N_s_m"),
+        (dict(pinv_damping=-0.1), r"impedance\.pinv_damping"),
+        (dict(plane_normal_H=[0.0, 0.0, 0.0]), r"impedance\.plane_normal_H: must not be the zero vector"),
+        (dict(torque_limit_fraction=1.5), r"impedance\.torque_limit_fraction: must be in \(0, 1\]"),
+        (dict(yaw_joint_damping_N_m_s_rad=0.0), r"impedance\.yaw_joint_damping_N_m_s_rad"),
+        (dict(cog_force_point="wrist"), r"impedance\.cog_force_point: unknown point 'wrist'"),
+        (dict(wall=ProtectionWallConfig(stiffness_N_m=-1.0)), r"impedance\.wall\.stiffness_N_m"),
+        (dict(wall=ProtectionWallConfig(normal_m=[1.0, 0.0])), r"impedance\.wall\.normal_m: expected 3 values"),
+    ],
+)
 def test_bad_values_are_rejected_naming_the_field(change, message):
     config = copy.deepcopy(ImpedanceConfig())
     for key, value in change.items():
@@ -514,8 +552,7 @@ def test_bad_values_are_rejected_naming_the_field(change, message):
 
 
 def test_ee_target_vector_layout():
-    np.testing.assert_array_equal(ee_target_vector([1, 2, 3], [4, 5, 6], [7, 8, 9], [10, 11, 12]),
-                                  np.arange(1.0, 13.0))
+    np.testing.assert_array_equal(ee_target_vector([1, 2, 3], [4, 5, 6], [7, 8, 9], [10, 11, 12]), np.arange(1.0, 13.0))
 
 
 def test_null_space_keeps_joints_off_their_limits():
@@ -524,14 +561,18 @@ def test_null_space_keeps_joints_off_their_limits():
 
     from aerial_manip.control.impedance import CartesianImpedanceController
     from aerial_manip.core.config import ImpedanceConfig
-    config = ImpedanceConfig(cog_stiffness_N_m=0.0, cog_damping_N_s_m=0.0, null_space_damping_N_m_s_rad=0.0,
-                             pinv_damping=0.0)
+
+    config = ImpedanceConfig(
+        cog_stiffness_N_m=0.0, cog_damping_N_s_m=0.0, null_space_damping_N_m_s_rad=0.0, pinv_damping=0.0
+    )
     controller = CartesianImpedanceController(scenario_for("main_tail"), config)
     context = controller.CreateDefaultContext()
     q = np.array([0.0, 0.6, 2.9, -1.2, 0.0, 0.9, 0.0])  # joint 3 at 2.9 rad: inside the 0.25 margin
     controller.GetInputPort("arm_state").FixValue(context, np.r_[q, np.zeros(7)])
     controller.GetInputPort("fuselage_state").FixValue(context, np.zeros(12))
-    controller.GetInputPort("ee_target").FixValue(context, controller.ee_target_here(np.zeros(12), np.r_[q, np.zeros(7)]))
+    controller.GetInputPort("ee_target").FixValue(
+        context, controller.ee_target_here(np.zeros(12), np.r_[q, np.zeros(7)])
+    )
     terms = controller.torque_terms(context)
     limit = np.radians(170) - config.joint_limit_margin_rad
     expected = np.zeros(7)
@@ -556,14 +597,17 @@ def test_flettner_standard_pose_carries_the_arm_cog_on_the_yaw_axis():
 
 # ------------------------------------------------------------------ targets in the base frame
 
+
 def _torque(controller, fuselage, arm, target):
     context = controller.CreateDefaultContext()
     controller.GetInputPort("fuselage_state").FixValue(context, fuselage)
     controller.GetInputPort("arm_state").FixValue(context, arm)
     controller.GetInputPort("ee_target").FixValue(context, target)
-    return (controller.GetOutputPort("arm_torque").Eval(context).copy(),
-            controller.GetOutputPort("ee_position_error").Eval(context).copy(),
-            controller.GetOutputPort("ee_position_m").Eval(context).copy())
+    return (
+        controller.GetOutputPort("arm_torque").Eval(context).copy(),
+        controller.GetOutputPort("ee_position_error").Eval(context).copy(),
+        controller.GetOutputPort("ee_position_m").Eval(context).copy(),
+    )
 
 
 @pytest.mark.parametrize("airframe", ["main_tail", "flettner"])
@@ -572,6 +616,7 @@ def test_a_base_frame_target_is_the_world_target_placed_with_the_fuselage_state(
     fuselage pose and twist) gives the same torques; in m, the fuselage position does not
     enter the torques at all (what keeps GPS out of the arm's loop)."""
     from pydrake.math import RigidTransform, RollPitchYaw
+
     scenario = scenario_for(airframe)
     world = CartesianImpedanceController(scenario, ImpedanceConfig())
     base = CartesianImpedanceController(scenario, ImpedanceConfig(target_frame="base"))
@@ -580,8 +625,9 @@ def test_a_base_frame_target_is_the_world_target_placed_with_the_fuselage_state(
     rng = np.random.default_rng(4)
     q0 = np.asarray(ARM_POSES[airframe])
     for _ in range(4):
-        fuselage = np.concatenate([rng.uniform(-0.2, 0.2, 3), rng.uniform(-5, 5, 3), rng.uniform(-0.3, 0.3, 3),
-                                   rng.uniform(-1, 1, 3)])
+        fuselage = np.concatenate(
+            [rng.uniform(-0.2, 0.2, 3), rng.uniform(-5, 5, 3), rng.uniform(-0.3, 0.3, 3), rng.uniform(-1, 1, 3)]
+        )
         arm = np.concatenate([q0 + rng.uniform(-0.2, 0.2, 7), rng.uniform(-0.3, 0.3, 7)])
         p_m, rpy_m = rng.uniform(-0.3, 0.3, 3) + [0.3, 0.0, 0.9], rng.uniform(-0.5, 0.5, 3)
         v_m, w_m = rng.uniform(-0.2, 0.2, 3), rng.uniform(-0.2, 0.2, 3)

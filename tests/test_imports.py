@@ -37,9 +37,12 @@ def import_graph(root: Path, *, module_level_only: bool) -> dict[str, set[str]]:
         tree = ast.parse(path.read_text())
         nodes = tree.body if module_level_only else list(ast.walk(tree))
         if module_level_only:  # imports under a module-level if/try count too
-            nodes = [n for top in tree.body if not isinstance(top, (ast.FunctionDef, ast.ClassDef,
-                                                                       ast.AsyncFunctionDef))
-                     for n in ast.walk(top)]
+            nodes = [
+                n
+                for top in tree.body
+                if not isinstance(top, (ast.FunctionDef, ast.ClassDef, ast.AsyncFunctionDef))
+                for n in ast.walk(top)
+            ]
         for node in nodes:
             targets = []
             if isinstance(node, ast.Import):
@@ -58,6 +61,7 @@ def import_graph(root: Path, *, module_level_only: bool) -> dict[str, set[str]]:
 def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
     """The strongly connected components with more than one module (Tarjan), ignoring the
     edges between a package's ``__init__`` and its own submodules (re-exports)."""
+
     def related(a, b):
         return a.startswith(b + ".") or b.startswith(a + ".")
 
@@ -112,8 +116,11 @@ def test_no_module_level_import_cycle_in_the_package():
 def test_no_function_level_import_of_our_own_modules_outside_the_entry_points():
     module_level = import_graph(PACKAGE, module_level_only=True)
     anywhere = import_graph(PACKAGE, module_level_only=False)
-    lazy = {name: sorted(anywhere[name] - module_level[name]) for name in anywhere
-            if name not in LAZY_ALLOWED and anywhere[name] - module_level[name]}
+    lazy = {
+        name: sorted(anywhere[name] - module_level[name])
+        for name in anywhere
+        if name not in LAZY_ALLOWED and anywhere[name] - module_level[name]
+    }
     # The one exception: the optional MuJoCo cross-check, imported only where MuJoCo is.
     assert lazy == {"aerial_manip.bench.run": ["aerial_manip.studies.crossval.mujoco_compare"]}
 
@@ -147,7 +154,13 @@ def test_imports_run_down_the_layers():
 
 
 def test_the_layer_check_finds_an_upward_import():
-    graph = {"aerial_manip.physics.plant": {"aerial_manip.report.plotting"}, "aerial_manip.cli": {"aerial_manip.core.config"},
-             "aerial_manip.report.hover": {"aerial_manip.bench.run"}, "aerial_manip.bench.run": {"aerial_manip.report.results"}}
-    assert upward_imports(graph) == ["aerial_manip.physics.plant -> aerial_manip.report.plotting",
-                                     "aerial_manip.report.hover -> aerial_manip.bench.run"]
+    graph = {
+        "aerial_manip.physics.plant": {"aerial_manip.report.plotting"},
+        "aerial_manip.cli": {"aerial_manip.core.config"},
+        "aerial_manip.report.hover": {"aerial_manip.bench.run"},
+        "aerial_manip.bench.run": {"aerial_manip.report.results"},
+    }
+    assert upward_imports(graph) == [
+        "aerial_manip.physics.plant -> aerial_manip.report.plotting",
+        "aerial_manip.report.hover -> aerial_manip.bench.run",
+    ]

@@ -31,6 +31,7 @@ def _site_packages() -> list[str]:
 
 def _source_modules() -> set[str]:
     import aerial_manip
+
     names = {"aerial_manip"}
     for info in pkgutil.walk_packages(aerial_manip.__path__, "aerial_manip.", onerror=lambda name: None):
         names.add(info.name)
@@ -42,15 +43,26 @@ def _source_modules() -> set[str]:
 def installed(tmp_path_factory):
     """(folder holding the installed copy, a folder outside the checkout, env, run)."""
     target = tmp_path_factory.mktemp("site")
-    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--target", str(target),
-                    str(REPO)], check=True)
+    subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--target", str(target), str(REPO)], check=True
+    )
     elsewhere = tmp_path_factory.mktemp("elsewhere")
-    env = {"PYTHONPATH": ":".join([str(target), *_site_packages()]), "PATH": "/usr/bin:/bin",
-           "MPLBACKEND": "Agg", "HOME": str(elsewhere)}
+    env = {
+        "PYTHONPATH": ":".join([str(target), *_site_packages()]),
+        "PATH": "/usr/bin:/bin",
+        "MPLBACKEND": "Agg",
+        "HOME": str(elsewhere),
+    }
 
     def run(*args, timeout=600, extra_env=None):
-        return subprocess.run([sys.executable, "-S", *args], cwd=elsewhere, capture_output=True, text=True,
-                              env={**env, **(extra_env or {})}, timeout=timeout)
+        return subprocess.run(
+            [sys.executable, "-S", *args],
+            cwd=elsewhere,
+            capture_output=True,
+            text=True,
+            env={**env, **(extra_env or {})},
+            timeout=timeout,
+        )
 
     return target, elsewhere, run
 
@@ -79,6 +91,7 @@ def test_every_module_of_the_source_tree_is_in_the_installed_copy_and_imports(in
     result = run("-c", script)
     assert result.returncode == 0, result.stderr
     import json
+
     report = json.loads(result.stdout.strip().splitlines()[-1])
     assert report["failed"] == {}
     missing = _source_modules() - set(report["names"])
@@ -94,18 +107,24 @@ def test_installed_copy_finds_its_models_and_draws_every_diagram(installed):
     # The diagrams are built and drawn, never simulated: numba's first compile of the arm's
     # kernel in a fresh copy (no cache beside it yet; 25-70 s here, most of this test) is
     # not what this checks. The kernels are compiled by the source tree's simulation tests.
-    result = run(str(target / "bin" / "aerial-manip"), "diagrams", "--out", str(out),
-                 extra_env={"NUMBA_DISABLE_JIT": "1"})
+    result = run(
+        str(target / "bin" / "aerial-manip"), "diagrams", "--out", str(out), extra_env={"NUMBA_DISABLE_JIT": "1"}
+    )
     assert result.returncode == 0, result.stderr
     drawn = sorted(path.name for path in out.glob("*.svg"))
-    shipped = sorted(path.with_suffix(".svg").name for path in (target / "aerial_manip" / "diagrams_data").glob("*.yaml"))
+    shipped = sorted(
+        path.with_suffix(".svg").name for path in (target / "aerial_manip" / "diagrams_data").glob("*.yaml")
+    )
     assert drawn == shipped and len(drawn) >= 10
 
 
 def test_installed_copy_ships_the_fault_catalogue(installed):
     target, _, run = installed
-    result = run("-c", "from aerial_manip.studies.fault_catalogue import CATALOGUE_DIR; "
-                       "print(CATALOGUE_DIR, len(list(CATALOGUE_DIR.glob('*.yaml'))))")
+    result = run(
+        "-c",
+        "from aerial_manip.studies.fault_catalogue import CATALOGUE_DIR; "
+        "print(CATALOGUE_DIR, len(list(CATALOGUE_DIR.glob('*.yaml'))))",
+    )
     assert result.returncode == 0, result.stderr
     folder, count = result.stdout.split()
     assert Path(folder).is_relative_to(target)

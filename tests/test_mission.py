@@ -14,7 +14,7 @@ from aerial_manip.loops.mission.diagram import make_mission_diagram
 from aerial_manip.loops.mission.run import simulate_mission
 from aerial_manip.loops.mission.scenario import MissionScenario
 from aerial_manip.report.mission import run_mission
-from aerial_manip.studies.mission_summary import mission_summary
+from aerial_manip.studies.mission_summary import HEADLINE, mission_summary
 
 ORDER = ["navigate", "tracking_on", "approach", "hover_close", "grasp", "pull", "retreat", "done"]
 
@@ -29,19 +29,54 @@ def test_default_mission_completes(default_mission_run):
     assert summary["grasped"] and summary["pole_extracted"]
     # The jammed pole only came out because the pull exceeded its breakaway force.
     assert summary["max_interaction_force_during_pull_N"] > summary["breakaway_force_N"]
-    for name in ("summary.json", "log.npz", "fig6_end_effector.png", "fig7_cog.png", "fig8_joint_torques.png",
-                 "fig9_joint_velocities.png", "fig10_angular_rates.png"):
+    for name in (
+        "summary.json",
+        "log.npz",
+        "fig6_end_effector.png",
+        "fig7_cog.png",
+        "fig8_joint_torques.png",
+        "fig9_joint_velocities.png",
+        "fig10_angular_rates.png",
+    ):
         assert (out / name).is_file(), name
     log = np.load(out / "log.npz")
     assert {"time", "fuselage_state", "arm_state", "arm_torque", "grasp_force", "p_mE"} <= set(log.files)
 
 
+@DEFAULT_MISSION_GROUP
+def test_the_default_mission_reports_the_reach_against_the_real_pole_first(default_mission_run):
+    """The headline figures lead the summary; the supervisor closed the gripper on its own
+    estimate of the miss (below grasp_tolerance_m at its 50 Hz sample, so below the 2×
+    at which it would have reopened at the 100 Hz log's sample); every paper check that
+    is null says why, Fig. 7 because the default run flies no ablation."""
+    summary, _ = default_mission_run
+    assert list(summary)[: len(HEADLINE)] == list(HEADLINE)
+    assert all(np.isfinite(summary[key]) and summary[key] >= 0.0 for key in HEADLINE)
+    assert summary["reach_null_reason"] is None
+    phases = {p["name"]: p for p in summary["phases"]}
+    assert phases["grasp"]["t_start"] < summary["gripper_closing_onset_s"] < phases["grasp"]["t_end"]
+    assert summary["tcp_to_grasp_point_estimated_at_close_m"] < 2 * MissionScenario().mission.grasp_tolerance_m
+    assert summary["cog_distance_reference"] == "plane" and set(summary["cog_distance_rms_m"]) == {"plane", "yaw_axis"}
+    assert not {"ee_tracking_error_rms_m", "cog_deviation_rms_m"} & set(summary)
+    for name, check in summary["paper_checks"].items():
+        assert (check["reproduced"] is None) == (check["null_reason"] is not None), name
+    assert "no ablation run" in summary["paper_checks"]["fig7_cog_held_in_y"]["null_reason"]
+
+
 # Who decides (controllers, estimators, the supervisor), what only passes samples on, and
 # what the physics is (ground truth may feed only the physics, the sensor models and the
 # loggers).
-DECIDERS = ("helicopter.position_controller", "helicopter.attitude_controller", "helicopter.yaw_controller",
-            "helicopter.compensator", "arm.impedance_controller", "arm.hold_controller", "mission.supervisor",
-            "sensors.navigation_filter", "sensors.target_tracker")
+DECIDERS = (
+    "helicopter.position_controller",
+    "helicopter.attitude_controller",
+    "helicopter.yaw_controller",
+    "helicopter.compensator",
+    "arm.impedance_controller",
+    "arm.hold_controller",
+    "mission.supervisor",
+    "sensors.navigation_filter",
+    "sensors.target_tracker",
+)
 SENSOR_MODELS = ("sensors.imu", "sensors.gps", "sensors.ft", "sensors.joints", "sensors.vision")
 PASS_THROUGH = ("helicopter.zoh.", "arm.zoh.", "arm.torque_loop", "sensors.arm_state")
 
@@ -60,32 +95,43 @@ def _sources(diagram, system, port_index, connections, path=()):
     return [(name, path)]
 
 
-@pytest.mark.parametrize("airframe, coupling", [("main_tail", "kinematic"), ("flettner", "kinematic_yaw"),
-                                                ("main_tail", "full")])
+@pytest.mark.parametrize(
+    "airframe, coupling", [("main_tail", "kinematic"), ("flettner", "kinematic_yaw"), ("main_tail", "full")]
+)
 def test_every_decision_reads_sensors_or_estimates_only(airframe, coupling):
     """Walks the mission diagram's connections: every input of every controller, estimator
     and of the supervisor is fed by a sensor model or another decider (through holds and
     multiplexers), never by the plant, the pole, the grasp, the ideal F/T sensor or the
     true camera pose."""
-    mission = load_scenario(data=f"scenario: {{airframe: {{name: {airframe}}}, coupling: {coupling}}}",
-                            schema=MissionScenario)
+    mission = load_scenario(
+        data=f"scenario: {{airframe: {{name: {airframe}}}, coupling: {coupling}}}", schema=MissionScenario
+    )
     md = make_mission_diagram(mission)
     connections = md.diagram.connection_map()
     deciders = [system for system in md.diagram.GetSystems() if system.get_name() in DECIDERS]
-    assert {"mission.supervisor", "sensors.navigation_filter", "sensors.target_tracker",
-            "arm.impedance_controller"} <= {system.get_name() for system in deciders}
+    assert {
+        "mission.supervisor",
+        "sensors.navigation_filter",
+        "sensors.target_tracker",
+        "arm.impedance_controller",
+    } <= {system.get_name() for system in deciders}
     # The walk does see ground truth where it flows: the rotor (physics) reads the plant.
     rotor = md.helicopter.rotor
-    assert ("plant", ) == tuple({name for name, _ in _sources(
-        md.diagram, rotor, rotor.GetInputPort("fuselage_state").get_index(), connections)})
+    assert ("plant",) == tuple(
+        {name for name, _ in _sources(md.diagram, rotor, rotor.GetInputPort("fuselage_state").get_index(), connections)}
+    )
     for system in deciders:
         for i in range(system.num_input_ports()):
-            assert (system, InputPortIndex(i)) in connections, f"{system.get_name()}.{system.get_input_port(i).get_name()} unconnected"
+            assert (system, InputPortIndex(i)) in connections, (
+                f"{system.get_name()}.{system.get_input_port(i).get_name()} unconnected"
+            )
             for name, path in _sources(md.diagram, system, i, connections):
                 assert name.startswith(SENSOR_MODELS) or name in DECIDERS, " / ".join(path)
 
 
-def _short(seed, duration=2.0):
+def _short(seed, duration=1.0):
+    """``duration`` s of the default mission with sensor seed ``seed``: the IMU, the joint and
+    F/T sensors, ten 10 Hz GPS fixes and the navigation filter on them."""
     mission = MissionScenario(duration_s=duration)
     mission.sensors.seed = seed
     md = make_mission_diagram(mission)
@@ -102,35 +148,44 @@ def test_same_seed_is_bit_identical_and_another_seed_is_not():
 def test_losing_the_target_aborts_and_leaves_the_helicopter_hovering(tmp_path):
     mission = MissionScenario(duration_s=30.0)
     mission.mission.phase_timeout_s = 15.0
-    # A narrower camera sees the pole from the waypoint but loses it while closing in; with
-    # the default 2 s hold it finds it again and goes on (a retry), with 0.1 s it aborts.
+    # Started at the waypoint: the 8 s navigation leg to it has no camera in it. A narrower
+    # camera sees the pole from there but loses it while closing in (hover_close, ~8 s in);
+    # the supervisor holds, and 0.1 s later without the target it aborts.
+    mission.mission.start_offset_m = list(mission.mission.area_offset_m)
     mission.sensors.vision.fov_half_angle_deg = 30.0
     mission.mission.fault_hold_s = 0.1
-    summary = run_mission(mission, tmp_path, replay=False)
+    summary = run_mission(mission, tmp_path, replay=False, figures=False)  # the numbers are checked, not figures
     assert not summary["completed"]
     assert summary["phases"][-1]["name"] == "abort"
     assert "target not tracked" in summary["abort_reason"]
     assert [r["response"] for r in summary["fault_responses"]][-2:] == ["hold", "abort"]
+    assert [p["name"] for p in summary["phases"]][-3:] == ["approach", "hover_close", "abort"]
     assert summary["divergence"] is None and (tmp_path / "summary.json").is_file()
     log = np.load(tmp_path / "log.npz")
     after = log["time"] > summary["phases"][-1]["t_start"] + 1.0
     assert np.linalg.norm(log["fuselage_state"][after, 9:12], axis=1).max() < 0.5  # hovering, m/s
 
 
-@pytest.mark.parametrize("text, match", [
-    ("sensors: {gps: {rate_hz: -10}}", r"sensors\.gps\.rate_hz"),
-    ("mission: {cruise_speed: 2}", r"mission\.cruise_speed: unknown key"),
-    ("sensors: {seed: lots}", r"sensors\.seed: expected an integer"),
-    ("scenario: {scene: {enabled: false}}", r"scenario\.scene\.enabled: the mission needs the pole scene"),
-    ("plant_time_step_s: -0.001", r"plant_time_step_s: must be"),
-    ("plant_time_step_s: 0.0007", r"plant_time_step_s: the joint sensors' period"),
-    ("scenario: {rotor: {model: flapping}}", r"plant_time_step_s: the flapping rotor needs the continuous plant"),
-    # Controller holds between the supervisor's period (0.02 s: 50 Hz) and the 1 ms step.
-    ("controller_rates: {arm_hz: 0.001}", r"controller_rates\.arm_hz: 0\.001 Hz is slower than the supervisor"),
-    ("controller_rates: {attitude_hz: 2000}", r"controller_rates\.attitude_hz: 2000 Hz is faster than the simulation"),
-    ("sensors: {imu: {rate_hz: 5000.0}}", r"sensors\.imu\.rate_hz: 5000 Hz is faster than the simulation step"),
-    ("scenario: {coupling: kinematic_yaw}", r"scenario\.coupling: kinematic_yaw uses the helicopter's yaw"),
-])
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("sensors: {gps: {rate_hz: -10}}", r"sensors\.gps\.rate_hz"),
+        ("mission: {cruise_speed: 2}", r"mission\.cruise_speed: unknown key"),
+        ("sensors: {seed: lots}", r"sensors\.seed: expected an integer"),
+        ("scenario: {scene: {enabled: false}}", r"scenario\.scene\.enabled: the mission needs the pole scene"),
+        ("plant_time_step_s: -0.001", r"plant_time_step_s: must be"),
+        ("plant_time_step_s: 0.0007", r"plant_time_step_s: the joint sensors' period"),
+        ("scenario: {rotor: {model: flapping}}", r"plant_time_step_s: the flapping rotor needs the continuous plant"),
+        # Controller holds between the supervisor's period (0.02 s: 50 Hz) and the 1 ms step.
+        ("controller_rates: {arm_hz: 0.001}", r"controller_rates\.arm_hz: 0\.001 Hz is slower than the supervisor"),
+        (
+            "controller_rates: {attitude_hz: 2000}",
+            r"controller_rates\.attitude_hz: 2000 Hz is faster than the simulation",
+        ),
+        ("sensors: {imu: {rate_hz: 5000.0}}", r"sensors\.imu\.rate_hz: 5000 Hz is faster than the simulation step"),
+        ("scenario: {coupling: kinematic_yaw}", r"scenario\.coupling: kinematic_yaw uses the helicopter's yaw"),
+    ],
+)
 def test_bad_mission_files_fail_before_simulating(text, match):
     with pytest.raises(ConfigError, match=match):
         load_scenario(data=text, schema=MissionScenario)
@@ -188,7 +243,7 @@ def test_a_short_mission_writes_its_summary_and_files(duration, tmp_path, capsys
     assert summary["sim_time_s"] == pytest.approx(duration, rel=1e-6)
     assert summary["divergence"] is None and summary["completed"] is False
     assert summary["wall_torque_vibration_rms_Nm"] is None
-    assert "fewer than the 50 of the 0.1 s moving mean" in summary["torque_vibration_null_reason"]
+    assert "fewer than the 50 of one period of the 10 Hz high-pass" in summary["torque_vibration_null_reason"]
     assert summary["estimator"]["position_error_rms_m"] is None
     assert "no sample after 0.5 s" in summary["estimator"]["null_reason"]
     for name in ("log.npz", "fig6_end_effector.png", "fig8_joint_torques.png"):
@@ -216,7 +271,13 @@ def test_a_state_gone_non_finite_within_a_step_is_a_divergence_that_keeps_its_lo
 
 def test_only_drakes_non_finite_errors_count_as_a_divergence():
     assert non_finite_error(RuntimeError("Detected NaN in applied generalized force input port.")) is not None
-    assert non_finite_error(RuntimeError("Failure at multibody_plant.h:1 in SetPositionsAndVelocities(): "
-                                         "condition 'AllFinite(q_v)' failed.")) == "condition 'AllFinite("
+    assert (
+        non_finite_error(
+            RuntimeError(
+                "Failure at multibody_plant.h:1 in SetPositionsAndVelocities(): condition 'AllFinite(q_v)' failed."
+            )
+        )
+        == "condition 'AllFinite("
+    )
     # Anything else is a modelling error and propagates from simulate_mission.
     assert non_finite_error(RuntimeError("Input port 'thrust' is not connected")) is None

@@ -46,8 +46,7 @@ def test_joint_limits_and_rotor_inertia():
 
 def test_initial_pose_outside_limits_is_rejected():
     with pytest.raises(ConfigError, match=r"arm\.q0_rad\[1\]: .* outside lwr_joint_2's limits"):
-        add_aerial_manipulator(DiagramBuilder(), scenario_for(
-            "main_tail", arm={"q0_rad": [0, 3.0, 0, 0, 0, 0, 0]}))
+        add_aerial_manipulator(DiagramBuilder(), scenario_for("main_tail", arm={"q0_rad": [0, 3.0, 0, 0, 0, 0, 0]}))
 
 
 def test_arm_first_axis_against_yaw_axis(airframe_name):
@@ -56,8 +55,10 @@ def test_arm_first_axis_against_yaw_axis(airframe_name):
     plant = am.plant
     context = plant.CreateDefaultContext()
     joint_1 = am.arm_joints[0]
-    axis_W = plant.CalcRelativeTransform(
-        context, plant.world_frame(), joint_1.frame_on_child()).rotation() @ joint_1.revolute_axis()
+    axis_W = (
+        plant.CalcRelativeTransform(context, plant.world_frame(), joint_1.frame_on_child()).rotation()
+        @ joint_1.revolute_axis()
+    )
     cosine = abs(axis_W[2])
     if airframe_name == "main_tail":
         np.testing.assert_allclose(cosine, 1.0, atol=1e-12)
@@ -67,8 +68,7 @@ def test_arm_first_axis_against_yaw_axis(airframe_name):
 
 def _wrench_at_rest(airframe, q_arm, *, gravity_comp, fixed):
     """F/T wrench with the arm at q_arm, at rest, optionally under exact gravity compensation."""
-    scenario = scenario_for(airframe, airframe={"name": airframe, "fixed_to_world": fixed},
-                            arm={"q0_rad": list(q_arm)})
+    scenario = scenario_for(airframe, airframe={"name": airframe, "fixed_to_world": fixed}, arm={"q0_rad": list(q_arm)})
     pd = make_plant_diagram(scenario)
     plant, diagram = pd.am.plant, pd.diagram
     context = diagram.CreateDefaultContext()
@@ -89,8 +89,7 @@ def test_ft_reads_the_arm_weight_in_static_hover(airframe_name, q_arm):
     g = 9.81
     R_Wm = am.frame_m.CalcPoseInWorld(pc).rotation()
     p_Wm = am.frame_m.CalcPoseInWorld(pc).translation()
-    bodies = [plant.get_body(i) for inst in am.arm_and_gripper_instances()
-              for i in plant.GetBodyIndices(inst)]
+    bodies = [plant.get_body(i) for inst in am.arm_and_gripper_instances() for i in plant.GetBodyIndices(inst)]
     weight_W = np.array([0.0, 0.0, -am.arm_mass() * g])
     torque_W = np.zeros(3)
     for body in bodies:
@@ -103,8 +102,7 @@ def test_ft_reads_the_arm_weight_in_static_hover(airframe_name, q_arm):
 
 
 def test_ft_reads_zero_in_free_fall(airframe_name):
-    _, _, wrench = _wrench_at_rest(airframe_name, [0.3, 0.5, 0.0, -1.0, 0.0, 0.7, 0.0],
-                                   gravity_comp=False, fixed=False)
+    _, _, wrench = _wrench_at_rest(airframe_name, [0.3, 0.5, 0.0, -1.0, 0.0, 0.7, 0.0], gravity_comp=False, fixed=False)
     np.testing.assert_allclose(wrench, np.zeros(6), atol=1e-9)
 
 
@@ -112,12 +110,17 @@ def test_internal_torques_conserve_momentum_without_gravity(airframe_name):
     scenario = scenario_for(airframe_name, gravity_m_s2=0.0)
     builder = DiagramBuilder()
     from aerial_manip.sensors.ideal import add_ft_sensor
+
     am = add_aerial_manipulator(builder, scenario)
     add_ft_sensor(builder, am)
     plant = am.plant
-    torques = builder.AddSystem(Sine(amplitudes=np.array([20, 25, 10, 15, 5, 3, 2.0]),
-                                     frequencies=np.array([3, 4, 5, 6, 7, 8, 9.0]),
-                                     phases=np.zeros(7)))
+    torques = builder.AddSystem(
+        Sine(
+            amplitudes=np.array([20, 25, 10, 15, 5, 3, 2.0]),
+            frequencies=np.array([3, 4, 5, 6, 7, 8, 9.0]),
+            phases=np.zeros(7),
+        )
+    )
     builder.Connect(torques.get_output_port(0), plant.get_actuation_input_port(am.arm))
     diagram = builder.Build()
     simulator = Simulator(diagram)
@@ -134,7 +137,7 @@ def test_internal_torques_conserve_momentum_without_gravity(airframe_name):
         return plant.CalcSpatialMomentumInWorldAboutPoint(pc, np.zeros(3)).get_coeffs().copy()
 
     initial = momentum()
-    simulator.AdvanceTo(2.0)
+    simulator.AdvanceTo(1.0)  # s: three periods of the slowest torque, 9 of the fastest
     final = momentum()
     assert np.linalg.norm(plant.GetVelocities(pc)[6:]) > 0.1, "the arm did move"
     np.testing.assert_allclose(final, initial, rtol=0, atol=1e-6 * max(1.0, np.abs(initial).max()))
@@ -146,8 +149,10 @@ def test_plant_diagram_converts_to_autodiff(airframe_name):
 
 
 def test_payloads_add_mass():
-    scenario = scenario_for("main_tail", arm={"payload": {"mass_kg": 1.5, "p_com_m": [0, 0, 0.05],
-                                                          "inertia_kg_m2": [1e-3, 1e-3, 1e-3, 0, 0, 0]}})
+    scenario = scenario_for(
+        "main_tail",
+        arm={"payload": {"mass_kg": 1.5, "p_com_m": [0, 0, 0.05], "inertia_kg_m2": [1e-3, 1e-3, 1e-3, 0, 0, 0]}},
+    )
     am = make_plant_diagram(scenario).am
     plant = am.plant
     total = plant.CalcTotalMass(plant.CreateDefaultContext())

@@ -47,14 +47,26 @@ def test_overwrite_clears_only_the_files_the_previous_run_listed(tmp_path):
 def test_overwrite_replaces_a_previous_run_and_keeps_a_file_it_did_not_write(tmp_path, capsys):
     """(The refusals without --overwrite: tests/test_cli_errors.py.)"""
     from aerial_manip.cli import main
+
     out = tmp_path / "energy"
     out.mkdir()
     (out / "summary.json").write_text("{}")
     (out / "old.png").write_bytes(b"png")
     write_manifest(out, argv=["analyze", "energy"], status="completed")
     (out / "notes.txt").write_text("mine")
-    argv = ["analyze", "energy", "--duration", "0.5", "--kv-multiples", "0.5", "--models", "paper",
-            "--out", str(out), "--overwrite"]
+    argv = [
+        "analyze",
+        "energy",
+        "--duration",
+        "0.5",
+        "--kv-multiples",
+        "0.5",
+        "--models",
+        "paper",
+        "--out",
+        str(out),
+        "--overwrite",
+    ]
     assert main(argv) == 0
     assert not (out / "old.png").exists() and (out / "notes.txt").read_text() == "mine"
     assert json.loads((out / "summary.json").read_text())["models"] == ["paper"]
@@ -69,8 +81,12 @@ def _python_env():
 
 def test_sigint_during_a_mission_writes_its_summary_and_logs(tmp_path):
     out = tmp_path / "mission"
-    process = subprocess.Popen([sys.executable, "-m", "aerial_manip", "mission", "--no-replay", "--duration", "60",
-                                "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_python_env())
+    process = subprocess.Popen(
+        [sys.executable, "-m", "aerial_manip", "mission", "--no-replay", "--duration", "60", "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=_python_env(),
+    )
     err, deadline = b"", time.monotonic() + 120.0  # s: building the diagram takes seconds here
     try:
         while b"t = " not in err:  # the progress line: the simulation runs
@@ -98,12 +114,14 @@ def test_a_stopped_campaign_keeps_its_rows_and_says_interrupted(tmp_path):
 
     from aerial_manip.report.campaign import write_campaign
     from aerial_manip.studies.campaign import CampaignConfig, run_campaign
+
     config = CampaignConfig(runs=3, seed=2)
     config.mission.duration_s = 0.3  # s
     config.validate()
     finished = []
-    result = run_campaign(config, progress=lambda done, total, row: finished.append(row),
-                          stop=lambda: "SIGTERM" if finished else None)
+    result = run_campaign(
+        config, progress=lambda done, total, row: finished.append(row), stop=lambda: "SIGTERM" if finished else None
+    )
     write_campaign(result, tmp_path)
     summary = result.summary
     assert summary["interrupted"] is True

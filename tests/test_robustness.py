@@ -25,13 +25,25 @@ from aerial_manip.studies.robustness import (
 )
 from aerial_manip.studies.stats import wilson_interval
 
+# The tests that read the study: under pytest-xdist (--dist loadgroup) they run on one
+# worker, so the module fixture is computed once, not once per worker.
+STUDY_GROUP = pytest.mark.xdist_group("robustness_study")
+# The settling run before a perturbed trim (RobustnessConfig.trim_settle_s, default 25 s):
+# after 1 s Newton reaches the same equilibrium as after 25 s (every eigenvalue of these
+# tests' samples, and of test_dask's, within 1e-12 of it; from 0.5 s too), at a small
+# part of the simulation.
+SETTLE_S = 1.0
+
 
 @pytest.fixture(scope="module")
 def study():
     """One sample per variant at 0 and ±20 %, the arm held, free and holding the pole
-    (~20 s on an idle machine)."""
-    return robustness_study(RobustnessConfig(samples=1, levels=[0.0, 0.2], cases=["free", "pole"], seed=3,
-                                             arm_control=["hold"]))
+    (D and D̃ at ±20 % settle before their trim)."""
+    return robustness_study(
+        RobustnessConfig(
+            samples=1, levels=[0.0, 0.2], cases=["free", "pole"], seed=3, arm_control=["hold"], trim_settle_s=SETTLE_S
+        )
+    )
 
 
 def _matched(expected, actual, rtol):
@@ -39,6 +51,7 @@ def _matched(expected, actual, rtol):
     return all(np.min(np.abs(actual - lam)) <= rtol * max(1.0, abs(lam)) for lam in expected)
 
 
+@STUDY_GROUP
 def test_zero_error_follows_each_variants_fuselage_mode_not_the_arms_joint_hold(study):
     for variant in VARIANTS:
         nominal = trim_and_linearize(case_hover(Scenario(), variant, "free"))
@@ -92,7 +105,8 @@ def test_a_lateral_cog_offset_moves_the_trim_as_the_statics_say():
         plant_context = plant.GetMyContextFromRoot(trim.context)
         X_WH = am.fuselage.EvalPoseInWorld(plant_context)
         p_cm_H = X_WH.inverse() @ plant.CalcCenterOfMassPositionInWorld(
-            plant_context, [am.airframe, *am.arm_and_gripper_instances()])
+            plant_context, [am.airframe, *am.arm_and_gripper_instances()]
+        )
         attitude = hover.systems["attitude"]
         target = attitude.GetInputPort("attitude_target").Eval(attitude.GetMyContextFromRoot(trim.context))
         return wrench, p_cm_H, hover.fuselage_state(trim.context), target
@@ -142,9 +156,12 @@ def test_holding_the_pole_adds_its_states_and_couples_the_hover_to_the_ground():
     # Closed on the pole, the tcp on its grasp point: still an equilibrium, with no force.
     held = grasp_the_pole(hover, open_trim)
     plant_context = plant.GetMyContextFromRoot(held)
-    np.testing.assert_allclose(am.frame_E.CalcPoseInWorld(plant_context).translation(),
-                               plant.GetFrameByName("grasp_point", am.scene).CalcPoseInWorld(
-                                   plant_context).translation(), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        am.frame_E.CalcPoseInWorld(plant_context).translation(),
+        plant.GetFrameByName("grasp_point", am.scene).CalcPoseInWorld(plant_context).translation(),
+        rtol=0,
+        atol=1e-12,
+    )
     assert np.abs(hover.diagram.EvalTimeDerivatives(held).CopyToVector()).max() <= TRIM_TOLERANCE
     np.testing.assert_allclose(hover.diagram.GetOutputPort("grasp_force").Eval(held), np.zeros(3), atol=1e-6)
     trim = trim_hover(hover, held)
@@ -162,11 +179,21 @@ def test_holding_the_pole_adds_its_states_and_couples_the_hover_to_the_ground():
 
 @PROCESS_POOL_GROUP
 def test_study_is_deterministic_for_a_seed_and_the_same_on_a_process_pool(process_pool):
-    config = RobustnessConfig(samples=1, levels=[0.1], seed=5, variants=["D_tilde"], cases=["free"],
-                              arm_control=["hold"])
+    config = RobustnessConfig(
+        samples=1,
+        levels=[0.1],
+        seed=5,
+        variants=["D_tilde"],
+        cases=["free"],
+        arm_control=["hold"],
+        trim_settle_s=SETTLE_S,
+    )
     pooled = robustness_study(config, executor=process_pool)
     serial = robustness_study(config)
     assert pooled == serial
+    # The sample settles before its trim: that path too runs the same on the pool.
+    sample = serial["variants"]["D_tilde"]["hold"]["free"]["0.1"]["samples"][0]
+    assert sample["settled_before_trim"] and sample["trimmed"]
     am = case_hover(Scenario(), "D", "free").am
     first = draw_model_errors(am, np.random.default_rng(7), 0.15, config)
     assert first == draw_model_errors(am, np.random.default_rng(7), 0.15, config)
@@ -205,27 +232,39 @@ def test_interaction_power_is_the_sensor_wrench_times_the_fuselage_twist_at_m():
     assert power == pytest.approx(expected, rel=1e-12, abs=1e-9)
 
 
-@pytest.mark.parametrize("k, n, expected", [
-    # By hand, z = 1.959964: k = 0 gives [0, z²/(n + z²)]; k = n/2 is symmetric about 1/2.
-    (0, 20, (0.0, 0.161125)), (20, 20, (0.838875, 1.0)), (10, 20, (0.299298, 0.700702)), (1, 1, (0.206549, 1.0)),
-])
+@pytest.mark.parametrize(
+    "k, n, expected",
+    [
+        # By hand, z = 1.959964: k = 0 gives [0, z²/(n + z²)]; k = n/2 is symmetric about 1/2.
+        (0, 20, (0.0, 0.161125)),
+        (20, 20, (0.838875, 1.0)),
+        (10, 20, (0.299298, 0.700702)),
+        (1, 1, (0.206549, 1.0)),
+    ],
+)
 def test_wilson_interval(k, n, expected):
     np.testing.assert_allclose(wilson_interval(k, n), expected, rtol=0, atol=2e-6)
 
 
-@pytest.mark.parametrize("config, message", [
-    (RobustnessConfig(levels=[0.7]), r"robustness.levels: each level must be in \[0, 0.5\), got 0.7"),
-    (RobustnessConfig(levels=[]), "robustness.levels: give at least one"),
-    (RobustnessConfig(variants=["D_tilde_with_C"]), "robustness.variants: unknown variant 'D_tilde_with_C'"),
-    (RobustnessConfig(cases=["hover"]), "robustness.cases: unknown case 'hover'; allowed: free, pole, swing"),
-    (RobustnessConfig(errors=["wind"]), "robustness.errors: unknown error 'wind'; allowed: inertial, cog"),
-    (RobustnessConfig(arm_control=["loose"]), "robustness.arm_control: unknown arm control 'loose'"),
-    (RobustnessConfig(arm_control=["active"], cases=["swing"]), "robustness.cases: the swing drives the joint hold"),
-    (RobustnessConfig(samples=0), "robustness.samples: must be an integer >= 1, got 0"),
-    (RobustnessConfig(damping_threshold=1.5), r"robustness.damping_threshold: must be in \(0, 1\)"),
-    (RobustnessConfig(fuselage_mode_share=0.0), r"robustness.fuselage_mode_share: must be in \(0, 1\)"),
-    (RobustnessConfig(cog_offset_per_level_m=0.5), r"robustness.cog_offset_per_level_m: must be in \(0, 0.2\] m"),
-])
+@pytest.mark.parametrize(
+    "config, message",
+    [
+        (RobustnessConfig(levels=[0.7]), r"robustness.levels: each level must be in \[0, 0.5\), got 0.7"),
+        (RobustnessConfig(levels=[]), "robustness.levels: give at least one"),
+        (RobustnessConfig(variants=["D_tilde_with_C"]), "robustness.variants: unknown variant 'D_tilde_with_C'"),
+        (RobustnessConfig(cases=["hover"]), "robustness.cases: unknown case 'hover'; allowed: free, pole, swing"),
+        (RobustnessConfig(errors=["wind"]), "robustness.errors: unknown error 'wind'; allowed: inertial, cog"),
+        (RobustnessConfig(arm_control=["loose"]), "robustness.arm_control: unknown arm control 'loose'"),
+        (
+            RobustnessConfig(arm_control=["active"], cases=["swing"]),
+            "robustness.cases: the swing drives the joint hold",
+        ),
+        (RobustnessConfig(samples=0), "robustness.samples: must be an integer >= 1, got 0"),
+        (RobustnessConfig(damping_threshold=1.5), r"robustness.damping_threshold: must be in \(0, 1\)"),
+        (RobustnessConfig(fuselage_mode_share=0.0), r"robustness.fuselage_mode_share: must be in \(0, 1\)"),
+        (RobustnessConfig(cog_offset_per_level_m=0.5), r"robustness.cog_offset_per_level_m: must be in \(0, 0.2\] m"),
+    ],
+)
 def test_robustness_config_is_validated(config, message):
     with pytest.raises(ConfigError, match=message):
         robustness_study(config)
@@ -238,6 +277,7 @@ def test_arm_swing_needs_the_joint_hold():
         scenario.validate()
 
 
+@STUDY_GROUP
 def test_table_lists_every_variant_and_level(study):
     table = format_robustness_table(study).splitlines()
     assert len(table) == 2 + len(VARIANTS) * 2

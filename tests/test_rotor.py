@@ -31,8 +31,12 @@ def _evaluate(rotor, state, fuselage_state):
 def test_ports_state_and_scalar_conversion(airframe_name):
     rotor, _, _ = _rotor(airframe_name)
     assert rotor.num_continuous_states() == 4
-    for name, size in (("lift_command", 1), ("hub_torque_command", 2), ("yaw_torque_command", 1),
-                       ("fuselage_state", 12)):
+    for name, size in (
+        ("lift_command", 1),
+        ("hub_torque_command", 2),
+        ("yaw_torque_command", 1),
+        ("fuselage_state", 12),
+    ):
         assert rotor.GetInputPort(name).size() == size
     assert rotor.GetOutputPort("wrench_H").size() == 6
     assert rotor.GetOutputPort("generated").size() == 4
@@ -68,8 +72,7 @@ def test_hub_and_yaw_torques_pass_through(airframe_name):
         p_tail, a_tail = map(np.asarray, layout.tail)
         thrust = 5.0 / np.cross(p_tail, a_tail)[2]
         np.testing.assert_allclose(wrench[3:], thrust * a_tail, rtol=1e-12)
-        np.testing.assert_allclose(wrench[:2], [12.0, -7.0] + thrust * np.cross(p_tail, a_tail)[:2],
-                                   rtol=1e-12)
+        np.testing.assert_allclose(wrench[:2], [12.0, -7.0] + thrust * np.cross(p_tail, a_tail)[:2], rtol=1e-12)
 
 
 @pytest.mark.parametrize("spin", [1, -1])
@@ -87,12 +90,12 @@ def test_gyroscopic_torque_of_the_main_rotor(spin):
 def test_per_airframe_rotor_data():
     """main_tail keeps its numbers; the Flettner has its own blades (models/README.md §7)."""
     main = scenario_for("main_tail").rotor_config()
-    assert (main.spin_inertia_kg_m2, main.speed_rad_s, main.radius_m) == pytest.approx(
-        (5.12, 104.7, 1.6), rel=1e-12)
+    assert (main.spin_inertia_kg_m2, main.speed_rad_s, main.radius_m) == pytest.approx((5.12, 104.7, 1.6), rel=1e-12)
     flettner = scenario_for("flettner").rotor_config()
     # Two blades of 2.25 kg, R = 1.45 m: 2 · 2.25 · 1.45² / 3.
     assert (flettner.spin_inertia_kg_m2, flettner.speed_rad_s, flettner.radius_m) == pytest.approx(
-        (2 * 2.25 * 1.45 ** 2 / 3, 104.7, 1.45), rel=1e-12)
+        (2 * 2.25 * 1.45**2 / 3, 104.7, 1.45), rel=1e-12
+    )
     # A value set in the scenario wins over the airframe's.
     overridden = scenario_for("flettner", rotor={"spin_inertia_kg_m2": 4.0}).rotor_config()
     assert overridden.spin_inertia_kg_m2 == 4.0 and overridden.radius_m == pytest.approx(1.45)
@@ -106,8 +109,7 @@ def test_flettner_momenta_largely_cancel():
     # used before, which made this residual 62 % too large).
     h_one = config.spin_inertia_kg_m2 * config.speed_rad_s
     np.testing.assert_allclose(h_one, 3.1538 * 104.7, rtol=1e-4)
-    np.testing.assert_allclose(np.linalg.norm(h_flettner), 2 * np.sin(np.radians(12.5)) * h_one,
-                               rtol=1e-6)
+    np.testing.assert_allclose(np.linalg.norm(h_flettner), 2 * np.sin(np.radians(12.5)) * h_one, rtol=1e-6)
     np.testing.assert_allclose(h_flettner[[0, 2]], [0, 0], atol=1e-9)
 
 
@@ -115,11 +117,19 @@ def test_flettner_momenta_largely_cancel():
 def test_hub_torque_bandwidth_is_minus_3_db_at_f_bw(f_bw):
     rotor, _, _ = _rotor("main_tail", torque_bandwidth_hz=f_bw)
     context = rotor.CreateDefaultContext()
-    for name, size in (("lift_command", 1), ("hub_torque_command", 2), ("yaw_torque_command", 1),
-                       ("fuselage_state", 12)):
+    for name, size in (
+        ("lift_command", 1),
+        ("hub_torque_command", 2),
+        ("yaw_torque_command", 1),
+        ("fuselage_state", 12),
+    ):
         rotor.GetInputPort(name).FixValue(context, np.zeros(size))
-    linear = Linearize(rotor, context, input_port_index=rotor.GetInputPort("hub_torque_command").get_index(),
-                       output_port_index=rotor.GetOutputPort("generated").get_index())
+    linear = Linearize(
+        rotor,
+        context,
+        input_port_index=rotor.GetInputPort("hub_torque_command").get_index(),
+        output_port_index=rotor.GetOutputPort("generated").get_index(),
+    )
     A, B, C, D = linear.A(), linear.B(), linear.C(), linear.D()
 
     def gain_db(f):
@@ -133,15 +143,18 @@ def test_hub_torque_bandwidth_is_minus_3_db_at_f_bw(f_bw):
     np.testing.assert_allclose(gain_db(f_bw), -3.0103, atol=0.01)
 
 
-@pytest.mark.parametrize("overlay, match", [
-    ({"torque_bandwidth_hz": 0.0}, r"rotor\.torque_bandwidth_hz: must be finite and > 0"),
-    ({"spin_inertia_kg_m2": -5.0}, r"rotor\.spin_inertia_kg_m2: must be finite and > 0"),
-    ({"spin_direction": 2}, r"rotor\.spin_direction: must be 1 or -1"),
-    ({"figure_of_merit": 1.5}, r"rotor\.figure_of_merit: must be in \(0, 1\]"),
-    ({"model": "blade_element"}, r"rotor\.model: unknown rotor model 'blade_element'; allowed: lumped, flapping"),
-    ({"flap_stiffness_N_m_rad": -1.0}, r"rotor\.flap_stiffness_N_m_rad: must be finite and >= 0"),
-    ({"speed_rad_s": "fast"}, r"rotor\.speed_rad_s: expected a number or null"),
-])
+@pytest.mark.parametrize(
+    "overlay, match",
+    [
+        ({"torque_bandwidth_hz": 0.0}, r"rotor\.torque_bandwidth_hz: must be finite and > 0"),
+        ({"spin_inertia_kg_m2": -5.0}, r"rotor\.spin_inertia_kg_m2: must be finite and > 0"),
+        ({"spin_direction": 2}, r"rotor\.spin_direction: must be 1 or -1"),
+        ({"figure_of_merit": 1.5}, r"rotor\.figure_of_merit: must be in \(0, 1\]"),
+        ({"model": "blade_element"}, r"rotor\.model: unknown rotor model 'blade_element'; allowed: lumped, flapping"),
+        ({"flap_stiffness_N_m_rad": -1.0}, r"rotor\.flap_stiffness_N_m_rad: must be finite and >= 0"),
+        ({"speed_rad_s": "fast"}, r"rotor\.speed_rad_s: expected a number or null"),
+    ],
+)
 def test_bad_rotor_parameters_are_rejected(overlay, match):
     with pytest.raises(ConfigError, match=match):
         scenario_for("main_tail", rotor=overlay)
@@ -151,8 +164,8 @@ def test_drag_torque_from_momentum_theory():
     rotor, _, config = _rotor("main_tail", drag_torque=True)
     lift = 1177.2
     _, wrench = _evaluate(rotor, [lift, 0, 0, 0], np.zeros(12))
-    area = np.pi * config.radius_m ** 2
-    power = lift ** 1.5 / np.sqrt(2 * config.air_density_kg_m3 * area) / config.figure_of_merit
+    area = np.pi * config.radius_m**2
+    power = lift**1.5 / np.sqrt(2 * config.air_density_kg_m3 * area) / config.figure_of_merit
     # Counter-clockwise rotor: its drag turns the fuselage clockwise (−z).
     np.testing.assert_allclose(wrench[2], -power / config.speed_rad_s, rtol=1e-12)
     assert RotorConfig().drag_torque is False
@@ -163,7 +176,7 @@ def test_limits_from_blade_loading_and_flap_stops(airframe_name):
     rotor, layout, config = _rotor(airframe_name)
     blades = config.blades(airframe_name)
     sigma = blades.blade_count * blades.chord_m / (np.pi * blades.radius_m)
-    t_max = 0.13 * sigma * 1.225 * np.pi * blades.radius_m ** 2 * (blades.speed_rad_s * blades.radius_m) ** 2
+    t_max = 0.13 * sigma * 1.225 * np.pi * blades.radius_m**2 * (blades.speed_rad_s * blades.radius_m) ** 2
     np.testing.assert_allclose(rotor.limits.max_thrust_per_rotor_N, t_max, rtol=1e-12)
     expected = dict(main_tail=(1859.1, 392.0), flettner=(1064.4, 2 * 242.2))[airframe_name]
     np.testing.assert_allclose(rotor.limits.max_thrust_per_rotor_N, expected[0], atol=0.1)
@@ -181,11 +194,12 @@ def test_power_limit_from_momentum_theory(airframe_name):
     limits = rotor.limits
     rotors = len(layout.lift_rotors)
     share = dict(main_tail=0.85, flettner=0.95)[airframe_name] * 22000.0
-    area = np.pi * config.radius_m ** 2
+    area = np.pi * config.radius_m**2
     thrust = (share / rotors * 0.65 * np.sqrt(2 * 1.225 * area)) ** (2 / 3)
     np.testing.assert_allclose(limits.power_thrust_per_rotor_N, thrust, rtol=1e-12)
-    np.testing.assert_allclose(limits.power_thrust_per_rotor_N, dict(main_tail=1427.9, flettner=907.2)[airframe_name],
-                               atol=0.1)
+    np.testing.assert_allclose(
+        limits.power_thrust_per_rotor_N, dict(main_tail=1427.9, flettner=907.2)[airframe_name], atol=0.1
+    )
     np.testing.assert_allclose(limits.max_lift_N, thrust / layout.thrust_per_lift, rtol=1e-12)
     assert limits.max_lift_N < limits.stall_lift_N and limits.max_lift_N > 1.2 * 1177.2
     # The power at the limit is the share: P(T) = Ω Q(T) per rotor.
@@ -217,11 +231,11 @@ def test_yaw_torque_limit_of_the_tail_rotor():
     is the tail rotor's whole torque, ±213.8."""
     rotor, layout, config = _rotor("main_tail")
     sigma = 2 * 0.045 / (np.pi * 0.28)
-    tail = 0.13 * sigma * 1.225 * np.pi * 0.28 ** 2 * (598.0 * 0.28) ** 2 * 1.90
+    tail = 0.13 * sigma * 1.225 * np.pi * 0.28**2 * (598.0 * 0.28) ** 2 * 1.90
     np.testing.assert_allclose(rotor.limits.max_tail_torque_N_m, tail, rtol=1e-12)
     np.testing.assert_allclose(tail, 213.8, atol=0.1)
-    area = np.pi * 1.6 ** 2
-    drag = 1177.2 ** 1.5 / (0.65 * np.sqrt(2 * 1.225 * area)) / 104.7
+    area = np.pi * 1.6**2
+    drag = 1177.2**1.5 / (0.65 * np.sqrt(2 * 1.225 * area)) / 104.7
     np.testing.assert_allclose(drag, 133.7, atol=0.1)
     low, high = rotor.limits.yaw_torque_bounds(1177.2)
     np.testing.assert_allclose([low, high], [-tail - drag, tail - drag], rtol=1e-12)
@@ -248,7 +262,7 @@ def test_yaw_torque_limit_of_the_flettner_differential_torque():
     rotor, layout, config = _rotor("flettner")
     thrust = 1177.2 * layout.thrust_per_lift
     t_max = rotor.limits.max_thrust_per_rotor_N
-    q = lambda t: t ** 1.5 / (0.65 * np.sqrt(2 * 1.225 * np.pi * 1.45 ** 2) * 104.7)  # noqa: E731
+    q = lambda t: t**1.5 / (0.65 * np.sqrt(2 * 1.225 * np.pi * 1.45**2) * 104.7)  # noqa: E731
     n_z = np.cos(np.radians(12.5))
     expected = n_z * (q(t_max) - q(2 * thrust - t_max))
     np.testing.assert_allclose(rotor.limits.yaw_torque_bounds(thrust), [-expected, expected], rtol=1e-9)
@@ -274,6 +288,7 @@ def test_the_gyroscopic_moment_counts_in_the_hub_limit():
         assert ("hub_torque" in rotor.limits_binding(context)) == (q == -0.5)
     # The same under AutoDiffXd: the values and, inside the limit, the slope ∂τx/∂q = −h.
     from pydrake.autodiffutils import AutoDiffXd
+
     ad = rotor.ToAutoDiffXd()
     context = ad.CreateDefaultContext()
     context.SetContinuousState([AutoDiffXd(v) for v in (0.0, 300.0, 0.0, 0.0)])
@@ -307,8 +322,9 @@ def test_commands_beyond_the_limits_are_clipped_and_flagged(airframe_name):
     assert (xdot[3] > 0.0) == (airframe_name == "main_tail")
     binding = ["lift", "hub_torque", "power"] + (["yaw_torque"] if airframe_name == "flettner" else [])
     assert rotor.limits_binding(context) == binding
-    np.testing.assert_array_equal(rotor.GetOutputPort("saturation").Eval(context),
-                                  [1.0, 1.0, 1.0, 1.0 if airframe_name == "flettner" else 0.0])
+    np.testing.assert_array_equal(
+        rotor.GetOutputPort("saturation").Eval(context), [1.0, 1.0, 1.0, 1.0 if airframe_name == "flettner" else 0.0]
+    )
     context.SetContinuousState([1177.2, 0.0, 0.0, 0.0])
     rotor.GetInputPort("lift_command").FixValue(context, [0.5 * lift_max])
     rotor.GetInputPort("hub_torque_command").FixValue(context, [0.1 * hub_max, 0.0])
@@ -341,8 +357,10 @@ def test_compiled_wrench_equals_the_generic_one_and_the_hand_sum(airframe):
     rates and tilts far from hover, with every option on; AutoDiff gives the same values."""
     from aerial_manip.core.frames import cross3, rotation_WH
     from aerial_manip.physics.rotor import _LUMPED_ROTOR_WRENCH_FLOAT, add_drag_and_damping, lumped_rotor_wrench
-    rotor, layout, config = _rotor(airframe, drag_torque=True, rotational_damping_N_m_s=3.0,
-                                   translational_damping_N_s_m=7.0)
+
+    rotor, layout, config = _rotor(
+        airframe, drag_torque=True, rotational_damping_N_m_s=3.0, translational_damping_N_s_m=7.0
+    )
     rng = np.random.default_rng(4)
     for _ in range(5):
         x = np.r_[rng.uniform(500.0, 1800.0), rng.normal(0.0, 40.0, 3)]
@@ -363,7 +381,8 @@ def test_compiled_wrench_equals_the_generic_one_and_the_hand_sum(airframe):
         scale = np.linalg.norm(by_hand)
         np.testing.assert_allclose(generic_H, by_hand, rtol=0, atol=1e-12 * scale)
         np.testing.assert_allclose(compiled_H, by_hand, rtol=0, atol=1e-12 * scale)
-        np.testing.assert_allclose(compiled_W, np.r_[R_WH @ by_hand[:3], R_WH @ by_hand[3:]], rtol=0,
-                                   atol=1e-12 * scale)
+        np.testing.assert_allclose(
+            compiled_W, np.r_[R_WH @ by_hand[:3], R_WH @ by_hand[3:]], rtol=0, atol=1e-12 * scale
+        )
     context, wrench = _evaluate(rotor.ToAutoDiffXd(), x, s)
     np.testing.assert_allclose([v.value() for v in wrench], compiled_H, rtol=0, atol=1e-12 * scale)

@@ -31,8 +31,12 @@ def plants():
 def _systems(am, airframe, **rotor):
     scenario = scenario_for(airframe, rotor=rotor) if rotor else scenario_for(airframe)
     layout = rotor_layout(am, scenario.rotor)
-    return (FlappingRotorDynamics(layout, scenario.rotor), RotorDynamics(layout, scenario.rotor), layout,
-            scenario.rotor_config())
+    return (
+        FlappingRotorDynamics(layout, scenario.rotor),
+        RotorDynamics(layout, scenario.rotor),
+        layout,
+        scenario.rotor_config(),
+    )
 
 
 def _context(system, *, lift=WEIGHT, torque=(0.0, 0.0), yaw=0.0, rates_H=(0.0, 0.0, 0.0)):
@@ -64,8 +68,12 @@ def test_ports_states_and_scalar_conversion(plants, airframe_name):
     n_rotors = len(layout.lift_rotors)
     assert n_rotors == (1 if airframe_name == "main_tail" else 2)
     assert flapping.num_continuous_states() == 2 + 2 * n_rotors
-    for name, size in (("lift_command", 1), ("hub_torque_command", 2), ("yaw_torque_command", 1),
-                       ("fuselage_state", 12)):
+    for name, size in (
+        ("lift_command", 1),
+        ("hub_torque_command", 2),
+        ("yaw_torque_command", 1),
+        ("fuselage_state", 12),
+    ):
         assert flapping.GetInputPort(name).size() == size
     for name, size in (("wrench_H", 6), ("generated", 4), ("flapping", 2 * n_rotors)):
         assert flapping.GetOutputPort(name).size() == size
@@ -75,8 +83,12 @@ def test_ports_states_and_scalar_conversion(plants, airframe_name):
     assert symbolic is not None
     # The symbolic copy evaluates: the derivatives are expressions of the state.
     context = symbolic.CreateDefaultContext()
-    for name, size in (("lift_command", 1), ("hub_torque_command", 2), ("yaw_torque_command", 1),
-                       ("fuselage_state", 12)):
+    for name, size in (
+        ("lift_command", 1),
+        ("hub_torque_command", 2),
+        ("yaw_torque_command", 1),
+        ("fuselage_state", 12),
+    ):
         symbolic.GetInputPort(name).FixValue(context, [Expression(0.0)] * size)
     xdot = symbolic.EvalTimeDerivatives(context).CopyToVector()
     assert len(xdot) == flapping.num_continuous_states() and isinstance(xdot[0], Expression)
@@ -91,8 +103,9 @@ def test_commanded_torque_gives_the_lumped_hub_moment_at_steady_state(plants, ai
     context.get_mutable_continuous_state_vector()[1] = yaw
     _settle(flapping, context)
     np.testing.assert_allclose(flapping.EvalTimeDerivatives(context).CopyToVector(), 0.0, atol=1e-7)
-    np.testing.assert_allclose(flapping.GetOutputPort("generated").Eval(context), [WEIGHT, *torque, yaw],
-                               rtol=1e-9, atol=1e-7)
+    np.testing.assert_allclose(
+        flapping.GetOutputPort("generated").Eval(context), [WEIGHT, *torque, yaw], rtol=1e-9, atol=1e-7
+    )
     lumped_context = _context(lumped)
     lumped_context.SetContinuousState([WEIGHT, *torque, yaw])
     wrench = flapping.GetOutputPort("wrench_H").Eval(context)
@@ -101,12 +114,14 @@ def test_commanded_torque_gives_the_lumped_hub_moment_at_steady_state(plants, ai
     tilts = np.reshape(flapping.GetOutputPort("flapping").Eval(context), (-1, 2))
     if airframe_name == "main_tail":
         # Springs and thrust at the hub 0.55 m above Ho: |τ| = (N K_β/2 + T h) |a|.
-        np.testing.assert_allclose(np.linalg.norm(tilts[0]),
-                                   np.linalg.norm(torque) / (N * K_BETA / 2 + WEIGHT * HUB_HEIGHT), rtol=1e-9)
+        np.testing.assert_allclose(
+            np.linalg.norm(tilts[0]), np.linalg.norm(torque) / (N * K_BETA / 2 + WEIGHT * HUB_HEIGHT), rtol=1e-9
+        )
         # The thrust vector tilted with the disc: a horizontal force T |a| (the tail
         # rotor's side force is the lumped model's too).
-        np.testing.assert_allclose(np.linalg.norm(wrench[3:5] - lumped_wrench[3:5]),
-                                   WEIGHT * np.linalg.norm(tilts[0]), rtol=1e-9)
+        np.testing.assert_allclose(
+            np.linalg.norm(wrench[3:5] - lumped_wrench[3:5]), WEIGHT * np.linalg.norm(tilts[0]), rtol=1e-9
+        )
     else:
         # Mirror-image rotors: the allocation tilts both alike.
         np.testing.assert_allclose(tilts[0], tilts[1], rtol=1e-6)  # transient left: e^(-1.5/0.076)
@@ -115,10 +130,10 @@ def test_commanded_torque_gives_the_lumped_hub_moment_at_steady_state(plants, ai
 
 def _hand_numbers():
     """γ, τ_f, S_β and the moment stiffness of the main–tail rotor, written out."""
-    I_b = M_B * R ** 2 / 3
-    gamma = RHO * A * CHORD * R ** 4 / I_b
+    I_b = M_B * R**2 / 3
+    gamma = RHO * A * CHORD * R**4 / I_b
     tau = 16 / (gamma * OMEGA)
-    S_beta = 8 * (K_BETA / (I_b * OMEGA ** 2)) / gamma
+    S_beta = 8 * (K_BETA / (I_b * OMEGA**2)) / gamma
     stiffness = N * K_BETA / 2 + WEIGHT * HUB_HEIGHT
     return gamma, tau, S_beta, stiffness
 
@@ -126,9 +141,16 @@ def _hand_numbers():
 def test_rotor_parameters_from_the_blade_data(plants):
     flapping, _, _, _ = _systems(plants["main_tail"], "main_tail")
     gamma, tau, S_beta, _ = _hand_numbers()
-    np.testing.assert_allclose([flapping.lock_number, flapping.flapping_time_constant_s,
-                                flapping.stiffness_number, flapping.hub_stiffness_N_m_rad],
-                               [gamma, tau, S_beta, N * K_BETA / 2], rtol=1e-12)
+    np.testing.assert_allclose(
+        [
+            flapping.lock_number,
+            flapping.flapping_time_constant_s,
+            flapping.stiffness_number,
+            flapping.hub_stiffness_N_m_rad,
+        ],
+        [gamma, tau, S_beta, N * K_BETA / 2],
+        rtol=1e-12,
+    )
     # The numbers of models/README.md §7: γ ≈ 2.32, τ_f ≈ 0.066 s (ArduPilot's ~0.07 s).
     np.testing.assert_allclose([gamma, tau], [2.324, 0.0658], rtol=2e-3)
 
@@ -143,8 +165,8 @@ def test_roll_rate_gives_the_quasi_steady_flapping_moments(plants, spin):
     context = _settle(flapping, _context(flapping, rates_H=(p, 0.0, 0.0)))
     moment = flapping.GetOutputPort("generated").Eval(context)[1:3]
     gamma, tau, S_beta, stiffness = _hand_numbers()
-    on_axis = -stiffness * (tau + S_beta / OMEGA) / (1 + S_beta ** 2) * p
-    off_axis = spin * stiffness * (S_beta * tau - 1 / OMEGA) / (1 + S_beta ** 2) * p
+    on_axis = -stiffness * (tau + S_beta / OMEGA) / (1 + S_beta**2) * p
+    off_axis = spin * stiffness * (S_beta * tau - 1 / OMEGA) / (1 + S_beta**2) * p
     np.testing.assert_allclose(moment, [on_axis, off_axis], rtol=1e-7)
     h_p = config.spin_inertia_kg_m2 * config.speed_rad_s * p
     assert np.sign(moment[1]) == spin and 0.05 * h_p < abs(moment[1]) < 0.1 * h_p, (moment, h_p)
@@ -167,7 +189,7 @@ def test_time_constant_from_a_step(plants, airframe_name):
         errors.append(np.linalg.norm(tilts - final) / np.linalg.norm(final))
     t_e = np.interp(-np.exp(-1.0), -np.asarray(errors), times)  # errors fall monotonically
     tau, S_beta, omega = flapping.flapping_time_constant_s, flapping.stiffness_number, OMEGA
-    np.testing.assert_allclose(t_e, (tau ** 2 + 1 / omega ** 2) / (tau + S_beta / omega), rtol=5e-3)
+    np.testing.assert_allclose(t_e, (tau**2 + 1 / omega**2) / (tau + S_beta / omega), rtol=5e-3)
     # Within 4 % of τ_f = 16/(γΩ) itself (the spring speeds the disc up a little).
     np.testing.assert_allclose(t_e, tau, rtol=0.04)
 
@@ -184,8 +206,9 @@ def test_no_aerodynamics_and_a_stiff_hub_give_the_lumped_gyroscope(plants, airfr
     lateral h of the two counter-rotating tilted rotors is left (roll ↔ yaw)."""
     am = plants[airframe_name]
     # Limits off: in air this thin the blades could not lift the weight (T_max ∝ ρ).
-    flapping, lumped, layout, config = _systems(am, airframe_name, air_density_kg_m3=1e-5,
-                                                flap_stiffness_N_m_rad=1e6, limits=False)
+    flapping, lumped, layout, config = _systems(
+        am, airframe_name, air_density_kg_m3=1e-5, flap_stiffness_N_m_rad=1e6, limits=False
+    )
     h = layout.angular_momentum_H(config)
     h_cross = np.array([[0, -h[2], h[1]], [h[2], 0, -h[0]], [-h[1], h[0], 0]])
     scale = config.spin_inertia_kg_m2 * config.speed_rad_s  # one rotor's |h|, kg m²/s
@@ -243,15 +266,13 @@ def test_hover_with_the_flapping_rotor_trims_and_linearises(airframe_name, decou
     """rotor.model: flapping in the hover closed loop, without decoupling and with the
     block D that inverts the flapping rotor: an exact equilibrium, linearisable, stable;
     the discs are part of the state."""
-    scenario = scenario_for(airframe_name, rotor={"model": "flapping"},
-                            helicopter_control={"decoupling": decoupling})
+    scenario = scenario_for(airframe_name, rotor={"model": "flapping"}, helicopter_control={"decoupling": decoupling})
     hover = make_hover_diagram(scenario)
     assert hover.systems["rotor"].num_continuous_states() == (4 if airframe_name == "main_tail" else 6)
     trim = trim_hover(hover)
     assert trim.residual <= TRIM_TOLERANCE, trim
     linear, names = linearize_hover(hover, trim)
-    assert sum(name.startswith("helicopter.rotor:") for name in names) == \
-        hover.systems["rotor"].num_continuous_states()
+    assert sum(name.startswith("helicopter.rotor:") for name in names) == hover.systems["rotor"].num_continuous_states()
     eigenvalues = np.linalg.eigvals(linear.A())
     assert np.all(np.isfinite(eigenvalues)) and eigenvalues.real.max() < 0.0, eigenvalues.real.max()
 
@@ -260,8 +281,11 @@ def test_lumped_block_D_on_the_flapping_main_rotor_is_unstable():
     """The mismatched design: D feeds back the lumped gyroscope u × h (536 N m s/rad) that
     the flapping disc reduces to 40, through the disc's lag: the hover trims but a fast
     roll/pitch oscillation grows (Re λ > 0); the matched D is stable (test above)."""
-    scenario = scenario_for("main_tail", rotor={"model": "flapping"},
-                            helicopter_control={"decoupling": "D", "decoupling_rotor_model": "lumped"})
+    scenario = scenario_for(
+        "main_tail",
+        rotor={"model": "flapping"},
+        helicopter_control={"decoupling": "D", "decoupling_rotor_model": "lumped"},
+    )
     hover = make_hover_diagram(scenario)
     trim = trim_hover(hover)
     assert trim.residual <= TRIM_TOLERANCE, trim

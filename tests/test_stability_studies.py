@@ -22,8 +22,12 @@ def test_phase_cycle_is_the_lightly_damped_roll_pitch_mode_without_decoupling():
     # Block D damps it: the slowest oscillation left is the position loop's (ζ ≈ 0.7).
     assert with_d["phase_cycle"]["damping_ratio"] > 0.6
     # Not the height loop's mode (as slow, ζ = 0.70, a trace of pitch and x in it).
-    assert with_d["phase_cycle"]["dominant_states"][0] in ("plant:fuselage_floating_x", "plant:fuselage_floating_y",
-                                                         "plant:fuselage_floating_qx", "plant:fuselage_floating_qy")
+    assert with_d["phase_cycle"]["dominant_states"][0] in (
+        "plant:fuselage_floating_x",
+        "plant:fuselage_floating_y",
+        "plant:fuselage_floating_qx",
+        "plant:fuselage_floating_qy",
+    )
 
 
 def test_kv_eigenvalues_are_exactly_affine_in_kv():
@@ -68,11 +72,13 @@ def test_linearisation_matches_finite_differences_and_exports_to_control():
             x[j] += sign * h
             context.SetContinuousState(x)
             derivatives.append(hover.diagram.EvalTimeDerivatives(context).CopyToVector())
-        np.testing.assert_allclose(A[:, j], (derivatives[0] - derivatives[1]) / (2 * h), rtol=1e-4,
-                                   atol=1e-4 * max(1.0, np.abs(A[:, j]).max()))
+        np.testing.assert_allclose(
+            A[:, j], (derivatives[0] - derivatives[1]) / (2 * h), rtol=1e-4, atol=1e-4 * max(1.0, np.abs(A[:, j]).max())
+        )
     system = to_control_ss(linear)
-    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(system.A)),
-                               np.sort_complex(np.linalg.eigvals(A)), rtol=1e-12)
+    np.testing.assert_allclose(
+        np.sort_complex(np.linalg.eigvals(system.A)), np.sort_complex(np.linalg.eigvals(A)), rtol=1e-12
+    )
     assert modes(A, names)[0].eigenvalue.real == pytest.approx(np.linalg.eigvals(A).real.max())
 
 
@@ -82,6 +88,7 @@ def test_linearising_a_linear_block_returns_its_own_matrices():
 
     from aerial_manip.physics.rotor import RotorDynamics, rotor_layout
     from aerial_manip.report.diagrams import make_plant_diagram
+
     scenario = Scenario()
     am = make_plant_diagram(scenario).am
     rotor = RotorDynamics(rotor_layout(am, scenario.rotor), scenario.rotor)
@@ -91,10 +98,24 @@ def test_linearising_a_linear_block_returns_its_own_matrices():
         rotor.GetInputPort(name).FixValue(context, value)
     rotor.GetInputPort("fuselage_state").FixValue(context, np.zeros(12))
     context.SetContinuousState([1177.2, 3.0, -2.0, 1.0])  # at its equilibrium
-    linear = Linearize(rotor, context, input_port_index=rotor.GetInputPort("hub_torque_command").get_index(),
-                       output_port_index=rotor.GetOutputPort("generated").get_index())
-    rates = 2 * np.pi * np.array([scenario.rotor.lift_bandwidth_hz, scenario.rotor.torque_bandwidth_hz,
-                                  scenario.rotor.torque_bandwidth_hz, scenario.rotor.yaw_bandwidth_hz])
+    linear = Linearize(
+        rotor,
+        context,
+        input_port_index=rotor.GetInputPort("hub_torque_command").get_index(),
+        output_port_index=rotor.GetOutputPort("generated").get_index(),
+    )
+    rates = (
+        2
+        * np.pi
+        * np.array(
+            [
+                scenario.rotor.lift_bandwidth_hz,
+                scenario.rotor.torque_bandwidth_hz,
+                scenario.rotor.torque_bandwidth_hz,
+                scenario.rotor.yaw_bandwidth_hz,
+            ]
+        )
+    )
     # Autodiff's derivative of the lag (1/τ) against 2π f: a few eps; the zeros are structural.
     np.testing.assert_allclose(linear.A(), -np.diag(rates), rtol=1e-13, atol=0)
     expected_B = np.zeros((4, 2))
@@ -106,6 +127,7 @@ def test_linearising_a_linear_block_returns_its_own_matrices():
 def test_arm_configuration_sweep_and_stability_map(tmp_path):
     from aerial_manip.report.plotting import plot_stability_map
     from aerial_manip.studies.sweeps import stability_map
+
     scenario = Scenario()
     arm = sweep(scenario, "q2", [0.2, 0.9])
     assert all(v < 0 for v in arm["max_real_part"])
@@ -117,6 +139,7 @@ def test_arm_configuration_sweep_and_stability_map(tmp_path):
 
 def test_state_jacobian_equals_drake_linearize():
     from aerial_manip.loops.hover.trim import state_jacobian
+
     hover = make_hover_diagram()
     trim = trim_hover(hover)
     linear, _ = linearize_hover(hover, trim)

@@ -25,3 +25,7 @@ def test_ruff_check_passes():
     result = _ruff("check", "--no-cache")
     assert result.returncode == 0, result.stdout + result.stderr
 
+
+def test_ruff_format_leaves_the_tree_unchanged():
+    result = _ruff("format", "--check", "--no-cache")
+    assert result.returncode == 0, result.stdout + result.stderr

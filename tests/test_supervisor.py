@@ -33,13 +33,22 @@ class Driver:
     def __init__(self, **config):
         # The inputs here are noise-free constants: no stuck-measurement check.
         self.config = MissionConfig(**{"stuck_periods": 0, **config})
-        self.supervisor = MissionSupervisor(self.config, hover_point_W=HOVER_POINT, ready_tcp_H=READY_TCP_H,
-                                            X_Hm=X_Hm, insertion_depth_m=DEPTH)
+        self.supervisor = MissionSupervisor(
+            self.config, hover_point_W=HOVER_POINT, ready_tcp_H=READY_TCP_H, X_Hm=X_Hm, insertion_depth_m=DEPTH
+        )
         self.simulator = Simulator(self.supervisor)
         self.context = self.simulator.get_mutable_context()
-        self.inputs = dict(fuselage_state=np.zeros(12), p_HT=P_HT, v_HT=np.zeros(3), target_valid=[0.0], p_HF=P_HF,
-                           v_HF=np.zeros(3), fixing_valid=[1.0], ee_position_m=_H_to_m(READY_TCP_H.translation()),
-                           ft_wrench=np.zeros(6))
+        self.inputs = dict(
+            fuselage_state=np.zeros(12),
+            p_HT=P_HT,
+            v_HT=np.zeros(3),
+            target_valid=[0.0],
+            p_HF=P_HF,
+            v_HF=np.zeros(3),
+            fixing_valid=[1.0],
+            ee_position_m=_H_to_m(READY_TCP_H.translation()),
+            ft_wrench=np.zeros(6),
+        )
         self.follow = False
         self.at(self.supervisor.start_position())
         self.simulator.Initialize()
@@ -52,8 +61,11 @@ class Driver:
     def at(self, position, velocity=(0.0, 0.0, 0.0)):
         """The helicopter (level) at ``position``: the tracked points move in H to match."""
         position = np.asarray(position, float)
-        self.set(fuselage_state=np.r_[np.zeros(3), position, np.zeros(3), velocity], p_HT=GRASP_W - position,
-                 p_HF=FIXING_W - position)
+        self.set(
+            fuselage_state=np.r_[np.zeros(3), position, np.zeros(3), velocity],
+            p_HT=GRASP_W - position,
+            p_HF=FIXING_W - position,
+        )
 
     def advance(self, seconds):
         for _ in range(int(round(seconds / self.config.period_s))):
@@ -117,8 +129,9 @@ def _to_pull(driver):
 
 def _to_retreat(driver):
     _to_pull(driver)
-    driver.advance((DEPTH + driver.config.extraction_margin_m) / driver.config.pull_speed_m_s
-                   + driver.config.release_time_s + 0.2)
+    driver.advance(
+        (DEPTH + driver.config.extraction_margin_m) / driver.config.pull_speed_m_s + driver.config.release_time_s + 0.2
+    )
     assert driver.phase() == "retreat"
 
 
@@ -126,8 +139,17 @@ def test_ports_and_initial_outputs():
     driver = Driver()
     s = driver.supervisor
     assert {s.get_input_port(i).get_name() for i in range(s.num_input_ports())} == {
-        "fuselage_state", "p_HT", "v_HT", "target_valid", "p_HF", "v_HF", "fixing_valid", "ee_position_m",
-        "ft_wrench", "navigation_health"}
+        "fuselage_state",
+        "p_HT",
+        "v_HT",
+        "target_valid",
+        "p_HF",
+        "v_HF",
+        "fixing_valid",
+        "ee_position_m",
+        "ft_wrench",
+        "navigation_health",
+    }
     assert driver.phase() == "navigate"
     np.testing.assert_allclose(driver.output("position_target"), driver.supervisor.start_position())
     assert driver.output("grasp")[0] == 0.0 and driver.output("vision_enabled")[0] == 0.0
@@ -166,8 +188,11 @@ def test_the_approach_goal_is_where_the_tracked_point_puts_the_tcp():
     # Vision places the grasp point at the estimated position + R_WH p_HT.
     np.testing.assert_allclose(driver.state.grasp_W, GRASP_W, atol=1e-12)
     driver.advance(30.0)  # the target walks there at the approach speed
-    np.testing.assert_allclose(driver.output("position_target"), GRASP_W - READY_TCP_H.translation()
-                               + [0.0, 0.0, driver.config.standoff_m], atol=1e-9)
+    np.testing.assert_allclose(
+        driver.output("position_target"),
+        GRASP_W - READY_TCP_H.translation() + [0.0, 0.0, driver.config.standoff_m],
+        atol=1e-9,
+    )
 
 
 def test_the_reach_follows_the_tracked_point_and_closes_on_it():
@@ -183,8 +208,9 @@ def test_the_reach_follows_the_tracked_point_and_closes_on_it():
     # ... which shrinks at the reach speed; the helicopter drifts 5 cm back, the target with the point.
     np.testing.assert_allclose(driver.state.reach_offset_W, offset - [0.0, 0.0, 25 * step], atol=1e-12)
     driver.at(HOVER_POINT - [0.05, 0.0, 0.0])
-    np.testing.assert_allclose(driver.output("ee_target")[:3],
-                               _H_to_m(P_HT + [0.05, 0.0, 0.0] + driver.state.reach_offset_W), atol=1e-12)
+    np.testing.assert_allclose(
+        driver.output("ee_target")[:3], _H_to_m(P_HT + [0.05, 0.0, 0.0] + driver.state.reach_offset_W), atol=1e-12
+    )
     driver.follow = True
     driver.advance(driver.state.reach_offset_W[2] / driver.config.reach_speed_m_s + 0.1)
     assert 0.0 < driver.output("grasp")[0] < 1.0  # closing, on the point
@@ -219,13 +245,13 @@ def test_the_pull_rises_relative_to_the_fixing_and_ends_when_the_pole_is_free():
     driver.set(ft_wrench=[0.0, 0.0, 0.0, 0.0, 0.0, -60.0])
     driver.advance(c.pull_height_m / c.pull_speed_m_s + 0.5)
     assert driver.phase() == "pull" and driver.state.pull_travel_m == c.pull_height_m
-    np.testing.assert_allclose(driver.output("ee_target")[0:3], _H_to_m(P_HT + [0.0, 0.0, c.pull_height_m]),
-                               atol=1e-9)
+    np.testing.assert_allclose(driver.output("ee_target")[0:3], _H_to_m(P_HT + [0.0, 0.0, c.pull_height_m]), atol=1e-9)
     # The helicopter sinks 0.2 m under the load: the target stays put relative to the
     # fixing (the world), so in m it rises by as much.
     driver.at(HOVER_POINT - [0.0, 0.0, 0.2])
-    np.testing.assert_allclose(driver.output("ee_target")[0:3], _H_to_m(P_HT + [0.0, 0.0, c.pull_height_m + 0.2]),
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        driver.output("ee_target")[0:3], _H_to_m(P_HT + [0.0, 0.0, c.pull_height_m + 0.2]), atol=1e-9
+    )
     # Free (the force falls below release_force_N), high enough: out after release_time_s.
     driver.set(ft_wrench=[0.0, 0.0, 0.0, 0.0, 0.0, -10.4])
     driver.advance(c.release_time_s + 0.05)
@@ -233,8 +259,16 @@ def test_the_pull_rises_relative_to_the_fixing_and_ends_when_the_pole_is_free():
     driver.at(driver.state.retreat_goal)
     driver.advance(0.04)
     assert driver.phase() == "done"
-    assert [name for name, *_ in driver.state.log] == ["navigate", "tracking_on", "approach", "hover_close",
-                                                       "grasp", "pull", "retreat", "done"]
+    assert [name for name, *_ in driver.state.log] == [
+        "navigate",
+        "tracking_on",
+        "approach",
+        "hover_close",
+        "grasp",
+        "pull",
+        "retreat",
+        "done",
+    ]
 
 
 def test_a_light_force_before_the_tcp_has_risen_is_not_an_extraction():
@@ -244,8 +278,15 @@ def test_a_light_force_before_the_tcp_has_risen_is_not_an_extraction():
     assert driver.phase() == "pull" and not driver.state.extracted
 
 
-REACH = {"navigate": lambda driver: None, "tracking_on": _to_tracking_on, "approach": _to_approach,
-         "hover_close": _to_hover_close, "grasp": _to_grasp, "pull": _to_pull, "retreat": _to_retreat}
+REACH = {
+    "navigate": lambda driver: None,
+    "tracking_on": _to_tracking_on,
+    "approach": _to_approach,
+    "hover_close": _to_hover_close,
+    "grasp": _to_grasp,
+    "pull": _to_pull,
+    "retreat": _to_retreat,
+}
 
 
 @pytest.mark.parametrize("phase", list(REACH))
@@ -313,8 +354,9 @@ def test_losing_the_fixing_in_the_pull_holds_then_aborts_and_releases_the_pole()
     assert driver.output("grasp")[0] == 0.0
 
 
-@pytest.mark.parametrize("health, name", [([0.0, 1.0, 0.0], "GPS stale"), ([0.0, 0.0, 1.0], "GPS rejected"),
-                                          ([1.0, 0.0, 0.0], "IMU stale")])
+@pytest.mark.parametrize(
+    "health, name", [([0.0, 1.0, 0.0], "GPS stale"), ([0.0, 0.0, 1.0], "GPS rejected"), ([1.0, 0.0, 0.0], "IMU stale")]
+)
 def test_a_navigation_fault_while_holding_the_pole_aborts_at_once(health, name):
     driver = Driver()
     _to_pull(driver)

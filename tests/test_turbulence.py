@@ -43,41 +43,62 @@ def test_scenario_holds_a_disabled_turbulence_section():
     assert turbulence == TurbulenceConfig()
     assert turbulence.enabled is False
     overlay = load_scenario(
-        data="turbulence: {enabled: true, flettner: {fuselage_drag_area_m2: [0.5, 1.2, 1.0]}}").turbulence
+        data="turbulence: {enabled: true, flettner: {fuselage_drag_area_m2: [0.5, 1.2, 1.0]}}"
+    ).turbulence
     # A nested overlay keeps the Flettner's own defaults for the keys it does not name.
     assert overlay.flettner.fuselage_drag_area_m2 == [0.5, 1.2, 1.0]
-    assert (overlay.flettner.fuselage_centre_of_pressure_H_m
-            == TurbulenceConfig().flettner.fuselage_centre_of_pressure_H_m)
+    assert (
+        overlay.flettner.fuselage_centre_of_pressure_H_m == TurbulenceConfig().flettner.fuselage_centre_of_pressure_H_m
+    )
 
 
-@pytest.mark.parametrize("text, match", [
-    ("turbulence: {intensity: storm}", r"turbulence\.intensity: unknown intensity 'storm'"),
-    ("turbulence: {wind_speed_at_20ft_m_s: -1.0}", r"turbulence\.wind_speed_at_20ft_m_s: must be finite and >= 0"),
-    ("turbulence: {altitude_m: 2.0}", r"turbulence\.altitude_m: must be in \[3\.048, 304\.8\]"),
-    ("turbulence: {altitude_m: 400.0}", r"turbulence\.altitude_m: must be in"),
-    # W20 = 0.4 m/s gives 0.4 · 1.1012 = 0.4405 m/s at 10 m, below the 0.5 m/s convection floor.
-    ("turbulence: {wind_speed_at_20ft_m_s: 0.4}", r"turbulence\.wind_speed_at_20ft_m_s: gives a mean wind of 0\.4405"),
-    ("turbulence: {mean_wind_direction_W: [0.0, 0.0, 0.0]}",
-     r"turbulence\.mean_wind_direction_W: must be a horizontal direction"),
-    ("turbulence: {mean_wind_direction_W: [3.0, 0.0, 0.5]}", r"turbulence\.mean_wind_direction_W: must be horizontal"),
-    ("turbulence: {mean_wind_direction_W: [3.0, 0.0]}", r"turbulence\.mean_wind_direction_W: expected 3 values"),
-    ("turbulence: {main_tail: {wake_fraction: [1.2, 0.5, 0.5]}}",
-     r"turbulence\.main_tail\.wake_fraction\[0\]: must be at most 1"),
-    ("turbulence: {flettner: {wake_centre_of_pressure_H_m: [0, 0, 3, 0, 0, 0, 0, 0, 0]}}",
-     r"turbulence\.flettner\.wake_centre_of_pressure_H_m: "),
-    ("turbulence: {start_s: -1.0}", r"turbulence\.start_s: must be finite and >= 0"),
-    ("turbulence: {ramp_s: 0.0}", r"turbulence\.ramp_s: must be finite and > 0"),
-    ("turbulence: {seed: -3}", r"turbulence\.seed: must be an integer >= 0"),
-    ("turbulence: {seed: 1.5}", r"turbulence\.seed: expected an integer"),
-    ("turbulence: {sample_rate_hz: 0.0}", r"turbulence\.sample_rate_hz: must be finite and > 0"),
-    ("turbulence: {record_s: 10000000.0}", r"turbulence\.record_s: .* samples; allowed 2 to 2e7"),
-    ("turbulence: {main_tail: {fuselage_drag_area_m2: [0.4, -1.0, 0.8]}}",
-     r"turbulence\.main_tail\.fuselage_drag_area_m2\[1\]: must be finite and >= 0"),
-    ("turbulence: {flettner: {fuselage_centre_of_pressure_H_m: [0, 0, 0]}}",
-     r"turbulence\.flettner\.fuselage_centre_of_pressure_H_m: expected 9 values"),
-    # The blade data live in one place, the rotor's (config.ROTOR_BLADES).
-    ("turbulence: {main_tail: {blades: {chord_m: 0.1}}}", r"turbulence\.main_tail\.blades: unknown key"),
-])
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("turbulence: {intensity: storm}", r"turbulence\.intensity: unknown intensity 'storm'"),
+        ("turbulence: {wind_speed_at_20ft_m_s: -1.0}", r"turbulence\.wind_speed_at_20ft_m_s: must be finite and >= 0"),
+        ("turbulence: {altitude_m: 2.0}", r"turbulence\.altitude_m: must be in \[3\.048, 304\.8\]"),
+        ("turbulence: {altitude_m: 400.0}", r"turbulence\.altitude_m: must be in"),
+        # W20 = 0.4 m/s gives 0.4 · 1.1012 = 0.4405 m/s at 10 m, below the 0.5 m/s convection floor.
+        (
+            "turbulence: {wind_speed_at_20ft_m_s: 0.4}",
+            r"turbulence\.wind_speed_at_20ft_m_s: gives a mean wind of 0\.4405",
+        ),
+        (
+            "turbulence: {mean_wind_direction_W: [0.0, 0.0, 0.0]}",
+            r"turbulence\.mean_wind_direction_W: must be a horizontal direction",
+        ),
+        (
+            "turbulence: {mean_wind_direction_W: [3.0, 0.0, 0.5]}",
+            r"turbulence\.mean_wind_direction_W: must be horizontal",
+        ),
+        ("turbulence: {mean_wind_direction_W: [3.0, 0.0]}", r"turbulence\.mean_wind_direction_W: expected 3 values"),
+        (
+            "turbulence: {main_tail: {wake_fraction: [1.2, 0.5, 0.5]}}",
+            r"turbulence\.main_tail\.wake_fraction\[0\]: must be at most 1",
+        ),
+        (
+            "turbulence: {flettner: {wake_centre_of_pressure_H_m: [0, 0, 3, 0, 0, 0, 0, 0, 0]}}",
+            r"turbulence\.flettner\.wake_centre_of_pressure_H_m: ",
+        ),
+        ("turbulence: {start_s: -1.0}", r"turbulence\.start_s: must be finite and >= 0"),
+        ("turbulence: {ramp_s: 0.0}", r"turbulence\.ramp_s: must be finite and > 0"),
+        ("turbulence: {seed: -3}", r"turbulence\.seed: must be an integer >= 0"),
+        ("turbulence: {seed: 1.5}", r"turbulence\.seed: expected an integer"),
+        ("turbulence: {sample_rate_hz: 0.0}", r"turbulence\.sample_rate_hz: must be finite and > 0"),
+        ("turbulence: {record_s: 10000000.0}", r"turbulence\.record_s: .* samples; allowed 2 to 2e7"),
+        (
+            "turbulence: {main_tail: {fuselage_drag_area_m2: [0.4, -1.0, 0.8]}}",
+            r"turbulence\.main_tail\.fuselage_drag_area_m2\[1\]: must be finite and >= 0",
+        ),
+        (
+            "turbulence: {flettner: {fuselage_centre_of_pressure_H_m: [0, 0, 0]}}",
+            r"turbulence\.flettner\.fuselage_centre_of_pressure_H_m: expected 9 values",
+        ),
+        # The blade data live in one place, the rotor's (config.ROTOR_BLADES).
+        ("turbulence: {main_tail: {blades: {chord_m: 0.1}}}", r"turbulence\.main_tail\.blades: unknown key"),
+    ],
+)
 def test_bad_turbulence_values_are_rejected_naming_the_field(text, match):
     with pytest.raises(ConfigError, match=match):
         load_scenario(data=text)
@@ -116,13 +137,13 @@ def test_filters_have_the_dryden_variance_and_spectrum(axis):
     sigma, tau = 1.3, 2.0
     A, B, C = tb.dryden_state_space(axis, sigma, tau)
     P = scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T)
-    np.testing.assert_allclose((C @ P @ C.T)[0, 0], sigma ** 2, rtol=1e-12)
+    np.testing.assert_allclose((C @ P @ C.T)[0, 0], sigma**2, rtol=1e-12)
     # One-sided G(f) = 2 |H(j 2π f)|² for unit-intensity noise; and ∫ G df = σ².
     f = np.logspace(-3, 2, 11)
     H = np.array([(C @ np.linalg.solve(2j * np.pi * x * np.eye(len(A)) - A, B))[0, 0] for x in f])
     np.testing.assert_allclose(2 * np.abs(H) ** 2, tb.dryden_psd(axis, f, sigma, tau), rtol=1e-10)
     total, _ = scipy.integrate.quad(lambda x: tb.dryden_psd(axis, x, sigma, tau), 0, np.inf, limit=200)
-    np.testing.assert_allclose(total, sigma ** 2, rtol=1e-8)
+    np.testing.assert_allclose(total, sigma**2, rtol=1e-8)
 
 
 @pytest.mark.parametrize("axis", tb.AXES)
@@ -167,15 +188,18 @@ def _sigma_standard_error(axis, sigma, tau, dt, count):
     lags = int(min(count, 40 * tau / dt + 50))
     rho, x = np.empty(lags), P @ C.T
     for k in range(lags):
-        rho[k] = (C @ x)[0, 0] / sigma ** 2
+        rho[k] = (C @ x)[0, 0] / sigma**2
         x = Phi @ x
     return np.sqrt((1.0 + 2.0 * np.sum(rho[1:] ** 2)) / (2.0 * count))
 
 
-@pytest.mark.parametrize("sample_rate_hz, record_s", [
-    (2.0, 50000.0),   # Δ = 0.5 s ≪ τ_u = 22 s, Δ = τ_w / 7
-    (0.2, 400000.0),  # Δ = 5 s > τ_w = 3.3 s: only an exact discretisation keeps σ here
-])
+@pytest.mark.parametrize(
+    "sample_rate_hz, record_s",
+    [
+        (2.0, 50000.0),  # Δ = 0.5 s ≪ τ_u = 22 s, Δ = τ_w / 7
+        (0.2, 400000.0),  # Δ = 5 s > τ_w = 3.3 s: only an exact discretisation keeps σ here
+    ],
+)
 def test_record_standard_deviations_match_the_spec(sample_rate_hz, record_s):
     # The default case (10 m, light, 3 m/s). Tolerance: 4 standard errors of the sample σ
     # for this record (SE u, v, w: 1.5, 1.2, 0.46 % at 2 Hz; 0.53, 0.43, 0.25 % at 0.2 Hz;
@@ -185,8 +209,7 @@ def test_record_standard_deviations_match_the_spec(sample_rate_hz, record_s):
     record = tb.generate_record(config)
     scales, taus = record.scales, record.scales.time_constants_s()
     for i, axis in enumerate(tb.AXES):
-        se = _sigma_standard_error(axis, scales.sigma_m_s[i], taus[i], record.sample_period_s,
-                                   len(record.turbulence_D))
+        se = _sigma_standard_error(axis, scales.sigma_m_s[i], taus[i], record.sample_period_s, len(record.turbulence_D))
         assert se < 0.04
         np.testing.assert_allclose(np.std(record.turbulence_D[:, i]), scales.sigma_m_s[i], rtol=4 * se)
     # In W: u along the mean wind (−x_W), w up, v = w × u (−y_W); the turbulence has zero mean.
@@ -204,10 +227,13 @@ def _band_average(f, G, edges):
     return np.array(centres), np.array(means)
 
 
-@pytest.mark.parametrize("axes, sample_rate_hz, record_s", [
-    ((0, 1), 10.0, 40000.0),  # u, v: τ = 6.7 s, f_b = 0.024 Hz; the record is 5900 τ
-    ((2,), 50.0, 8000.0),     # w: τ = 1.0 s, f_b = 0.16 Hz; the record is 8000 τ
-])
+@pytest.mark.parametrize(
+    "axes, sample_rate_hz, record_s",
+    [
+        ((0, 1), 10.0, 40000.0),  # u, v: τ = 6.7 s, f_b = 0.024 Hz; the record is 5900 τ
+        ((2,), 50.0, 8000.0),  # w: τ = 1.0 s, f_b = 0.16 Hz; the record is 8000 τ
+    ],
+)
 def test_welch_spectra_match_the_dryden_spectra(axes, sample_rate_hz, record_s):
     """Welch PSD (Hann, 8192-sample segments, 50 % overlap: 96 segments for u, v, 96 for w)
     of a 10 m/s wind at 10 m, light.
@@ -224,8 +250,13 @@ def test_welch_spectra_match_the_dryden_spectra(axes, sample_rate_hz, record_s):
     """
     # W20 for a 10 m/s mean wind at 10 m (the records' lengths were chosen for it).
     profile = _config().mean_wind_speed_m_s() / _config().wind_speed_at_20ft_m_s_resolved()
-    config = _config(wind_speed_at_20ft_m_s=10.0 / profile, mean_wind_direction_W=[1.0, 0.0, 0.0],
-                     sample_rate_hz=sample_rate_hz, record_s=record_s, seed=11)
+    config = _config(
+        wind_speed_at_20ft_m_s=10.0 / profile,
+        mean_wind_direction_W=[1.0, 0.0, 0.0],
+        sample_rate_hz=sample_rate_hz,
+        record_s=record_s,
+        seed=11,
+    )
     record = tb.generate_record(config)
     scales, taus = record.scales, record.scales.time_constants_s()
     for i in axes:
@@ -278,11 +309,13 @@ def test_wind_is_zero_before_start_then_ramps_into_the_record():
     for t in (0.0, 1.0, 2.0):
         np.testing.assert_array_equal(_wind_at(wind, t), np.zeros(3))
     # Mid-ramp (t − start = 2 s = sample 20): half of mean + record[20].
-    np.testing.assert_allclose(_wind_at(wind, 4.0), 0.5 * (record.mean_W + record.turbulence_W[20]),
-                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(
+        _wind_at(wind, 4.0), 0.5 * (record.mean_W + record.turbulence_W[20]), rtol=1e-12, atol=1e-12
+    )
     # After the ramp: exactly the record at the samples, linear in between.
-    np.testing.assert_allclose(_wind_at(wind, 2.0 + 7.3), record.mean_W + record.turbulence_W[73],
-                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(
+        _wind_at(wind, 2.0 + 7.3), record.mean_W + record.turbulence_W[73], rtol=1e-12, atol=1e-12
+    )
     mid = 0.5 * (record.turbulence_W[73] + record.turbulence_W[74])
     np.testing.assert_allclose(_wind_at(wind, 2.0 + 7.35), record.mean_W + mid, rtol=1e-10, atol=1e-12)
 
@@ -294,8 +327,7 @@ def test_wind_past_the_record_is_the_record_read_backwards():
     for x in (0.05, 3.21, 17.0):
         np.testing.assert_allclose(_wind_at(wind, end + x), _wind_at(wind, end - x), rtol=1e-10, atol=1e-12)
     # And forwards again after a second fold.
-    np.testing.assert_allclose(_wind_at(wind, end + 30.0 + 4.4), _wind_at(wind, 0.5 + 4.4), rtol=1e-10,
-                               atol=1e-12)
+    np.testing.assert_allclose(_wind_at(wind, end + 30.0 + 4.4), _wind_at(wind, 0.5 + 4.4), rtol=1e-10, atol=1e-12)
 
 
 def test_record_is_a_pure_function_of_the_config_and_seed():
@@ -306,8 +338,7 @@ def test_record_is_a_pure_function_of_the_config_and_seed():
     assert np.min(np.abs(a.turbulence_D - c.turbulence_D).max(axis=0)) > 0.1
     # A longer record begins with the shorter one (one generator per axis).
     longer = tb.generate_record(_config(record_s=200.0, seed=5))
-    np.testing.assert_allclose(longer.turbulence_W[:len(a.turbulence_W)], a.turbulence_W, rtol=1e-9,
-                               atol=1e-12)
+    np.testing.assert_allclose(longer.turbulence_W[: len(a.turbulence_W)], a.turbulence_W, rtol=1e-9, atol=1e-12)
 
 
 # ---------------------------------------------------------------------------------------
@@ -343,7 +374,9 @@ def _evaluate(loads, fuselage_state, wind_W, lift=HOVER_LIFT_N):
 
 def _downwash(layouts, airframe, lift=HOVER_LIFT_N):
     """v_h = √(T/(2ρπR²)) of one lift rotor at its share of ``lift``, m/s."""
-    return np.sqrt(lift * layouts[airframe].thrust_per_lift / (2 * RHO * np.pi * RotorConfig().blades(airframe).radius_m ** 2))
+    return np.sqrt(
+        lift * layouts[airframe].thrust_per_lift / (2 * RHO * np.pi * RotorConfig().blades(airframe).radius_m ** 2)
+    )
 
 
 def _parts(airframe):
@@ -353,8 +386,9 @@ def _parts(airframe):
     centres = np.reshape(aero.fuselage_centre_of_pressure_H_m, (3, 3))
     wake_centres = np.reshape(aero.wake_centre_of_pressure_H_m, (3, 3))
     wake, free = area * fraction, area * (1 - fraction)
-    free_centres = [(area[i] * centres[i] - wake[i] * wake_centres[i]) / free[i] if free[i] > 0 else centres[i]
-                    for i in range(3)]
+    free_centres = [
+        (area[i] * centres[i] - wake[i] * wake_centres[i]) / free[i] if free[i] > 0 else centres[i] for i in range(3)
+    ]
     return free, free_centres, wake, wake_centres
 
 
@@ -393,21 +427,24 @@ def test_rotor_derivatives_at_hover_by_hand(layouts, airframe_name):
     thrust = HOVER_LIFT_N * layouts[airframe_name].thrust_per_lift
     R, omega, a = b.radius_m, b.speed_rad_s, b.lift_curve_slope_1_rad
     tip = omega * R
-    dynamic = RHO * np.pi * R ** 2 * tip ** 2
+    dynamic = RHO * np.pi * R**2 * tip**2
     sigma = b.blade_count * b.chord_m / (np.pi * R)
     ct = thrust / dynamic
     lam = np.sqrt(ct / 2)
     theta0 = 6 * ct / (a * sigma) - 0.75 * b.twist_rad + 1.5 * lam
     blowback = 2 * (4 / 3 * theta0 + b.twist_rad - lam)
-    I_b = b.blade_mass_kg * R ** 2 / 3
-    S = 8 * b.flap_stiffness_N_m_rad / (I_b * omega ** 2) / (RHO * a * b.chord_m * R ** 4 / I_b)
-    tilt = blowback / (1 + S ** 2)
+    I_b = b.blade_mass_kg * R**2 / 3
+    S = 8 * b.flap_stiffness_N_m_rad / (I_b * omega**2) / (RHO * a * b.chord_m * R**4 / I_b)
+    tilt = blowback / (1 + S**2)
     per_tilt = ct - a * sigma * lam / 8
     h_force = sigma * (a * lam * theta0 / 4 + a * lam * b.twist_rad / 8 + b.profile_drag_coefficient / 4)
-    expected = [dynamic / tip * (per_tilt * tilt + h_force), -dynamic / tip * S * per_tilt * tilt,
-                b.blade_count * b.flap_stiffness_N_m_rad / 2 * tilt / tip,
-                S * b.blade_count * b.flap_stiffness_N_m_rad / 2 * tilt / tip,
-                dynamic / tip * 2 * a * sigma * lam / (16 * lam + a * sigma)]
+    expected = [
+        dynamic / tip * (per_tilt * tilt + h_force),
+        -dynamic / tip * S * per_tilt * tilt,
+        b.blade_count * b.flap_stiffness_N_m_rad / 2 * tilt / tip,
+        S * b.blade_count * b.flap_stiffness_N_m_rad / 2 * tilt / tip,
+        dynamic / tip * 2 * a * sigma * lam / (16 * lam + a * sigma),
+    ]
     d = _derivatives(layouts, airframe_name)
     np.testing.assert_allclose(list(d), expected, rtol=1e-12)
     # Without the spring the in-plane force is Padfield's teetering X_u form: T δ₀/μ plus the
@@ -427,7 +464,7 @@ def test_loads_for_a_headwind_and_an_updraft_by_hand(layouts):
     v_h = _downwash(layouts, "main_tail")
     np.testing.assert_allclose(v_h, 7.729, atol=1e-3)  # √(1177.2/(2 · 1.225 · π 1.6²))
     # The plant's hub: (0, 0, h = 0.55) in H, shaft +z_H (models/README.md §7).
-    (p_hub, n_hub, spin), = layouts["main_tail"].lift_rotors
+    ((p_hub, n_hub, spin),) = layouts["main_tail"].lift_rotors
     np.testing.assert_allclose(p_hub, [0, 0, 0.55], atol=1e-12)
     np.testing.assert_allclose(n_hub, [0, 0, 1], atol=1e-12)
     h = p_hub[2]
@@ -439,14 +476,18 @@ def test_loads_for_a_headwind_and_an_updraft_by_hand(layouts):
     # n × v = (0, −3, 0): rotor force (−3 K_ip, −3 s K_x, 0), moment h z × F + K_m (0, −3, 0)
     # + s S K_m (−3, 0, 0).
     _, wrench = _evaluate(loads, np.zeros(12), [-3.0, 0.0, 0.0])
-    v_d = np.sqrt((np.sqrt(3.0 ** 4 + 4 * v_h ** 4) - 3.0 ** 2) / 2)
+    v_d = np.sqrt((np.sqrt(3.0**4 + 4 * v_h**4) - 3.0**2) / 2)
     np.testing.assert_allclose(v_d, 7.444, atol=1e-3)
     speed = np.hypot(3.0, v_d)
     drag_x = 0.5 * RHO * wake[0] * speed * -3.0
-    drag_z = 0.5 * RHO * wake[2] * (speed * -v_d + v_h ** 2)
+    drag_z = 0.5 * RHO * wake[2] * (speed * -v_d + v_h**2)
     rotor = np.array([-3.0 * d.in_plane_N_s_m, -3.0 * spin * d.cross_N_s_m, 0.0])
-    torque = (np.cross(wake_centres[0], [drag_x, 0, 0]) + np.cross(wake_centres[2], [0, 0, drag_z])
-              + [-h * rotor[1], h * rotor[0], 0] + [-3.0 * spin * d.moment_cross_N_s, -3.0 * d.moment_N_s, 0])
+    torque = (
+        np.cross(wake_centres[0], [drag_x, 0, 0])
+        + np.cross(wake_centres[2], [0, 0, drag_z])
+        + [-h * rotor[1], h * rotor[0], 0]
+        + [-3.0 * spin * d.moment_cross_N_s, -3.0 * d.moment_N_s, 0]
+    )
     np.testing.assert_allclose(wrench, np.r_[torque, rotor + [drag_x, 0, drag_z]], rtol=1e-12, atol=1e-12)
     # A headwind pitches the nose up (−y), the hub spring more than the tilted thrust.
     assert wrench[1] < 0 and d.moment_N_s > h * d.in_plane_N_s_m
@@ -456,8 +497,9 @@ def test_loads_for_a_headwind_and_an_updraft_by_hand(layouts):
     _, wrench = _evaluate(loads, np.zeros(12), [0.0, 0.0, 2.0])
     free_z, wake_z = 0.5 * RHO * free[2] * 4.0, 0.5 * RHO * wake[2] * (4.0 * v_h - 4.0)
     torque = np.cross(free_centres[2], [0, 0, free_z]) + np.cross(wake_centres[2], [0, 0, wake_z])
-    np.testing.assert_allclose(wrench, np.r_[torque, 0, 0, free_z + wake_z + 2.0 * d.axial_N_s_m],
-                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(
+        wrench, np.r_[torque, 0, 0, free_z + wake_z + 2.0 * d.axial_N_s_m], rtol=1e-12, atol=1e-12
+    )
 
 
 def test_fuselage_gust_drag_is_linear_about_the_downwash():
@@ -484,12 +526,12 @@ def test_fuselage_gust_drag_is_linear_about_the_downwash():
     np.testing.assert_allclose(gradient[5, 2], vertical + d.axial_N_s_m, rtol=1e-4)
     np.testing.assert_allclose(gradient[3, 0], 0.5 * 1.225 * 0.41 * v_h + d.in_plane_N_s_m, rtol=1e-4)
     _, wrench = _evaluate(_loads(layouts, "main_tail"), np.zeros(12), [0.0, 1.5, 0.0])
-    v_d = np.sqrt((np.sqrt(1.5 ** 4 + 4 * v_h ** 4) - 1.5 ** 2) / 2)
+    v_d = np.sqrt((np.sqrt(1.5**4 + 4 * v_h**4) - 1.5**2) / 2)
     np.testing.assert_allclose(v_d, 7.657, atol=1e-3)
     fuselage = 0.5 * 1.225 * (1.13 * 0.86 * np.hypot(1.5, v_d) + 1.13 * 0.14 * 1.5) * 1.5
     np.testing.assert_allclose(fuselage, 7.18, atol=0.01)
     np.testing.assert_allclose(wrench[4], fuselage + 1.5 * d.in_plane_N_s_m, rtol=1e-4)
-    assert fuselage / (0.5 * 1.225 * 1.13 * 1.5 ** 2) > 4.5
+    assert fuselage / (0.5 * 1.225 * 1.13 * 1.5**2) > 4.5
 
 
 def test_loads_follow_the_fuselage_attitude_and_rotation(layouts):
@@ -500,7 +542,7 @@ def test_loads_follow_the_fuselage_attitude_and_rotation(layouts):
     context, wrench = _evaluate(loads, yawed, [0.0, 3.0, 0.0])
     np.testing.assert_allclose(wrench, -head, rtol=1e-12, atol=1e-12)
     # The spatial force is the same wrench in W, about Ho.
-    force, = loads.GetOutputPort("spatial_force").Eval(context)
+    (force,) = loads.GetOutputPort("spatial_force").Eval(context)
     R_WH = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]])
     np.testing.assert_allclose(force.F_Bq_W.rotational(), R_WH @ wrench[:3], atol=1e-12)
     np.testing.assert_allclose(force.F_Bq_W.translational(), R_WH @ wrench[3:], atol=1e-12)
@@ -521,8 +563,9 @@ def test_flettner_rotors_share_the_lift_on_tilted_shafts(layouts):
     loads = _loads(layouts, "flettner")
     hubs = layouts["flettner"].lift_rotors
     tilt = np.radians(12.5)
-    np.testing.assert_allclose([h[1] for h in hubs], [[0, np.sin(tilt), np.cos(tilt)],
-                                                       [0, -np.sin(tilt), np.cos(tilt)]], atol=1e-8)
+    np.testing.assert_allclose(
+        [h[1] for h in hubs], [[0, np.sin(tilt), np.cos(tilt)], [0, -np.sin(tilt), np.cos(tilt)]], atol=1e-8
+    )
     (_, _, s_left), (_, _, s_right) = hubs
     assert s_left == -s_right
     # Each rotor gives 1177.2 / (2 cos 12.5°) = 602.84 N.
@@ -554,18 +597,23 @@ def test_hover_linearisation_of_the_loads_is_the_rotor_derivatives(layouts):
     gradient = ExtractGradient(loads.GetOutputPort("wrench_H").Eval(context))
     assert np.all(np.isfinite(gradient))
     d = _derivatives(layouts, "main_tail")
-    (p_hub, _, spin), = layouts["main_tail"].lift_rotors
+    ((p_hub, _, spin),) = layouts["main_tail"].lift_rotors
     z = np.array([0.0, 0.0, 1.0])
     _, _, wake, wake_centres = _parts("main_tail")
     fuselage = 0.5 * RHO * _downwash(layouts, "main_tail") * wake * [1.0, 1.0, 2.0]
-    expected = -(d.in_plane_N_s_m * (np.eye(3) - np.outer(z, z)) + spin * d.cross_N_s_m * skew(z)
-                 + d.axial_N_s_m * np.outer(z, z) + np.diag(fuselage))
+    expected = -(
+        d.in_plane_N_s_m * (np.eye(3) - np.outer(z, z))
+        + spin * d.cross_N_s_m * skew(z)
+        + d.axial_N_s_m * np.outer(z, z)
+        + np.diag(fuselage)
+    )
     np.testing.assert_allclose(gradient[3:, 9:12], expected, rtol=1e-12, atol=1e-12)
     # Moment per m/s of forward speed: the in-plane forces 0.55 m above Ho plus the spring's,
     # and the fuselage's x force at its wake centre's height.
     h = p_hub[2]
-    np.testing.assert_allclose(gradient[1, 9], -(h * d.in_plane_N_s_m + d.moment_N_s)
-                               - wake_centres[0][2] * fuselage[0], rtol=1e-12)
+    np.testing.assert_allclose(
+        gradient[1, 9], -(h * d.in_plane_N_s_m + d.moment_N_s) - wake_centres[0][2] * fuselage[0], rtol=1e-12
+    )
     np.testing.assert_allclose(gradient[0, 9], spin * (h * d.cross_N_s_m - d.moment_cross_N_s), rtol=1e-12)
 
 
@@ -591,7 +639,7 @@ def _blade_element_rotor(blades, small_angles, nr=100, npsi=32):
     tip = blades.speed_rad_s * R
     c, a, cd0 = blades.chord_m, blades.lift_curve_slope_1_rad, blades.profile_drag_coefficient
     # K_β per ρ V_t² R², the scale of the numerical flap moment.
-    spring = blades.flap_stiffness_N_m_rad / (RHO * tip ** 2 * R ** 2)
+    spring = blades.flap_stiffness_N_m_rad / (RHO * tip**2 * R**2)
     r = (np.arange(nr) + 0.5) / nr
     psi = 2 * np.pi * np.arange(npsi) / npsi
     rr, pp = np.meshgrid(r, psi, indexing="ij")
@@ -602,10 +650,10 @@ def _blade_element_rotor(blades, small_angles, nr=100, npsi=32):
         ut = rr + mu * np.sin(pp)
         if small_angles:
             up = lambda_c + lambda_i + mu * np.cos(pp) * beta + rr * dbeta
-            phi, u2, cb, sb = up / ut, ut ** 2, 1.0, beta
+            phi, u2, cb, sb = up / ut, ut**2, 1.0, beta
         else:
             up = (lambda_c + lambda_i) * np.cos(beta) + mu * np.cos(pp) * np.sin(beta) + rr * dbeta
-            phi, u2, cb, sb = np.arctan2(up, ut), ut ** 2 + up ** 2, np.cos(beta), np.sin(beta)
+            phi, u2, cb, sb = np.arctan2(up, ut), ut**2 + up**2, np.cos(beta), np.sin(beta)
         lift = 0.5 * c * u2 * a * (theta0 + blades.twist_rad * rr - phi)
         drag = 0.5 * c * u2 * cd0
         if small_angles:
@@ -613,9 +661,14 @@ def _blade_element_rotor(blades, small_angles, nr=100, npsi=32):
         else:
             normal = lift * np.cos(phi) - drag * np.sin(phi)
             in_plane = lift * np.sin(phi) + drag * np.cos(phi)
-        force = np.stack([-np.cos(pp) * sb * normal + np.sin(pp) * in_plane,
-                          -np.sin(pp) * sb * normal - np.cos(pp) * in_plane, cb * normal])
-        force = blades.blade_count * force.mean(axis=(1, 2)) * RHO * tip ** 2 * R
+        force = np.stack(
+            [
+                -np.cos(pp) * sb * normal + np.sin(pp) * in_plane,
+                -np.sin(pp) * sb * normal - np.cos(pp) * in_plane,
+                cb * normal,
+            ]
+        )
+        force = blades.blade_count * force.mean(axis=(1, 2)) * RHO * tip**2 * R
         moment = (rr * normal).mean(axis=0)
         return force, 2 * np.mean(moment * np.cos(psi)), 2 * np.mean(moment * np.sin(psi))
 
@@ -636,7 +689,7 @@ def _blade_element_rotor(blades, small_angles, nr=100, npsi=32):
         def residual(x):
             lambda_i, a1, b1, theta = unpack(x)
             force, m1c, m1s = loads(theta, mu, lambda_c, lambda_i, a1, b1)
-            ct = force[2] / (RHO * np.pi * R ** 2 * tip ** 2)
+            ct = force[2] / (RHO * np.pi * R**2 * tip**2)
             result = [lambda_i - ct / (2 * np.hypot(mu, lambda_c + lambda_i))]
             if flapping:
                 # K_β β_c = M_c with β_c = −a₁, β_s = −b₁ (flap moments per ρ V_t² R²).
@@ -651,17 +704,20 @@ def _blade_element_rotor(blades, small_angles, nr=100, npsi=32):
     return hub_loads
 
 
-@pytest.mark.parametrize("small_angles, tolerance", [
-    # Same idealisation as the closed form: agreement to the quadrature (100 × 32 points,
-    # converged: 400 × 64 changes the derivatives by < 1e-4) and to the inflow's change with
-    # μ, λ_i ∝ 1/√(μ² + λ²), a relative (μ/λ₀)²/2 = 2e-4 at μ = 0.001 (at μ = 0.004 it gave
-    # K_x 0.4 % off). Measured (main_tail, flettner): K_ip 0.010, 0.011 %; K_x 0.029, 0.034 %;
-    # K_m 0.006, 0.007 %; S_β K_m 0.011, 0.012 %; K_ax 0.004, 0.006 %: tolerance 0.1 %.
-    (True, 1e-3),
-    # Exact inflow angles: near the root φ = λ/r is not small. Measured: K_ip +5.2, +5.0 %;
-    # K_x +1.6, +1.2 %; K_m +0.31, +0.19 %; S_β K_m +0.88, +0.60 %; K_ax −0.37, −0.25 %: 6 %.
-    (False, 0.06),
-])
+@pytest.mark.parametrize(
+    "small_angles, tolerance",
+    [
+        # Same idealisation as the closed form: agreement to the quadrature (100 × 32 points,
+        # converged: 400 × 64 changes the derivatives by < 1e-4) and to the inflow's change with
+        # μ, λ_i ∝ 1/√(μ² + λ²), a relative (μ/λ₀)²/2 = 2e-4 at μ = 0.001 (at μ = 0.004 it gave
+        # K_x 0.4 % off). Measured (main_tail, flettner): K_ip 0.010, 0.011 %; K_x 0.029, 0.034 %;
+        # K_m 0.006, 0.007 %; S_β K_m 0.011, 0.012 %; K_ax 0.004, 0.006 %: tolerance 0.1 %.
+        (True, 1e-3),
+        # Exact inflow angles: near the root φ = λ/r is not small. Measured: K_ip +5.2, +5.0 %;
+        # K_x +1.6, +1.2 %; K_m +0.31, +0.19 %; S_β K_m +0.88, +0.60 %; K_ax −0.37, −0.25 %: 6 %.
+        (False, 0.06),
+    ],
+)
 def test_rotor_derivatives_match_a_blade_element_solution(layouts, airframe_name, small_angles, tolerance):
     blades = RotorConfig().blades(airframe_name)
     thrust = HOVER_LIFT_N * layouts[airframe_name].thrust_per_lift
@@ -679,10 +735,9 @@ def test_rotor_derivatives_match_a_blade_element_solution(layouts, airframe_name
     # No force across, no moment along z to this order.
     np.testing.assert_allclose([force[2], moment[2]], 0.0, atol=1e-6 * abs(d.in_plane_N_s_m))
     # The hover collective: θ₀ = 6 C_T/(aσ) − ¾ θ_tw + 3/2 λ₀ in the closed form.
-    ct = thrust / (RHO * np.pi * blades.radius_m ** 2 * tip ** 2)
+    ct = thrust / (RHO * np.pi * blades.radius_m**2 * tip**2)
     a_sigma = blades.lift_curve_slope_1_rad * blades.solidity
-    np.testing.assert_allclose(theta0, 6 * ct / a_sigma - 0.75 * blades.twist_rad + 1.5 * np.sqrt(ct / 2),
-                               rtol=2e-3)
+    np.testing.assert_allclose(theta0, 6 * ct / a_sigma - 0.75 * blades.twist_rad + 1.5 * np.sqrt(ct / 2), rtol=2e-3)
 
 
 # ---------------------------------------------------------------------------------------
@@ -692,8 +747,9 @@ def test_rotor_derivatives_match_a_blade_element_solution(layouts, airframe_name
 def _wind_and_loads_diagram(layouts, config, state=np.zeros(12), lift=HOVER_LIFT_N):
     builder = DiagramBuilder()
     wind = builder.AddNamedSystem("turbulence.wind", tb.DrydenWind(config))
-    loads = builder.AddNamedSystem("turbulence.loads", tb.AerodynamicLoads(
-        layouts["main_tail"], config.aerodynamics("main_tail"), RotorConfig()))
+    loads = builder.AddNamedSystem(
+        "turbulence.loads", tb.AerodynamicLoads(layouts["main_tail"], config.aerodynamics("main_tail"), RotorConfig())
+    )
     fuselage = builder.AddSystem(ConstantVectorSource(np.asarray(state, float)))
     thrust = builder.AddSystem(ConstantVectorSource([lift]))
     builder.Connect(wind.GetOutputPort("wind_velocity_W"), loads.GetInputPort("wind_velocity_W"))
@@ -725,8 +781,7 @@ def test_wind_and_loads_diagram_converts_and_agrees_across_scalars(layouts):
         values = [x.Evaluate() for x in symbolic.GetOutputPort("wrench_H").Eval(sym_context)]
         np.testing.assert_allclose(values, expected, rtol=1e-12, atol=1e-12)
     # The loads are symbolic in their inputs: a free lift gives an expression in it.
-    loads = tb.AerodynamicLoads_[Expression](layouts["main_tail"], config.aerodynamics("main_tail"),
-                                             RotorConfig())
+    loads = tb.AerodynamicLoads_[Expression](layouts["main_tail"], config.aerodynamics("main_tail"), RotorConfig())
     context = loads.CreateDefaultContext()
     lift = Variable("lift")
     loads.GetInputPort("fuselage_state").FixValue(context, [Expression(0.0)] * 12)
@@ -737,17 +792,16 @@ def test_wind_and_loads_diagram_converts_and_agrees_across_scalars(layouts):
     free, _, wake, _ = _parts("main_tail")
     v_h = _downwash(layouts, "main_tail")
     drag = 0.5 * RHO * (free[2] * 4 + wake[2] * (4 * v_h - 4))
-    np.testing.assert_allclose(f_z.Evaluate({lift: HOVER_LIFT_N}),
-                               drag + 2 * _derivatives(layouts, "main_tail").axial_N_s_m, rtol=1e-12)
+    np.testing.assert_allclose(
+        f_z.Evaluate({lift: HOVER_LIFT_N}), drag + 2 * _derivatives(layouts, "main_tail").axial_N_s_m, rtol=1e-12
+    )
 
 
 def test_add_turbulence_wires_wind_lift_and_true_state():
-    scenario = scenario_for("main_tail", turbulence={"enabled": True, "start_s": 0.0, "ramp_s": 1.0,
-                                                       "record_s": 30.0})
+    scenario = scenario_for("main_tail", turbulence={"enabled": True, "start_s": 0.0, "ramp_s": 1.0, "record_s": 30.0})
     builder = DiagramBuilder()
     am = add_aerial_manipulator(builder, scenario)
-    rotor = builder.AddNamedSystem("helicopter.rotor", RotorDynamics(rotor_layout(am, scenario.rotor),
-                                                                     scenario.rotor))
+    rotor = builder.AddNamedSystem("helicopter.rotor", RotorDynamics(rotor_layout(am, scenario.rotor), scenario.rotor))
     systems = tb.add_turbulence(builder, am, scenario, rotor)
     builder.ExportOutput(systems.loads.GetOutputPort("wrench_H"), "aero_wrench_H")
     for name in ("lift_command", "hub_torque_command", "yaw_torque_command"):
@@ -778,8 +832,13 @@ def _assert_turbulence_wired(diagram, am, rotor):
     assert diagram.AreConnected(wind.GetOutputPort("wind_velocity_W"), loads.GetInputPort("wind_velocity_W"))
     assert diagram.AreConnected(rotor.GetOutputPort("generated"), lift.get_input_port())
     assert diagram.AreConnected(lift.get_output_port(0), loads.GetInputPort("lift"))
-    assert sum(diagram.AreConnected(loads.GetOutputPort("spatial_force"), forces.get_input_port(i))
-               for i in range(forces.num_input_ports())) == 1
+    assert (
+        sum(
+            diagram.AreConnected(loads.GetOutputPort("spatial_force"), forces.get_input_port(i))
+            for i in range(forces.num_input_ports())
+        )
+        == 1
+    )
     assert diagram.AreConnected(forces.get_output_port(), am.plant.get_applied_spatial_force_input_port())
     return loads
 

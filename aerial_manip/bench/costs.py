@@ -40,6 +40,9 @@ class _SystemClock:
     def __init__(self, owners: dict):
         self._owners, self.seconds = owners, {}
         self._stack, self._last = [self._DRAKE], time.perf_counter()
+        # Drake's calls into a system's Python method (callbacks: events and output
+        # calculations), and the Python code's calls back into Drake (Eval and the like).
+        self.callbacks = self.reentries = 0
 
     def __call__(self, frame, event, argument):
         now = time.perf_counter()
@@ -47,12 +50,14 @@ class _SystemClock:
         self.seconds[top] = self.seconds.get(top, 0.0) + now - self._last
         if event == "call":
             owner = self._owners.get(frame.f_code)
+            self.callbacks += owner is not None and top == self._DRAKE
             self._stack.append(owner if owner is not None else top)
         elif event == "return":
             if len(self._stack) > 1:
                 self._stack.pop()
         elif event == "c_call":
             reentrant = getattr(argument, "__name__", "") in self._REENTRANT
+            self.reentries += reentrant and top != self._DRAKE
             self._stack.append(self._DRAKE if reentrant else top)
         elif event in ("c_return", "c_exception") and len(self._stack) > 1:
             self._stack.pop()
@@ -67,12 +72,15 @@ def mission_step_costs(horizon_s: float) -> dict:
     calls into Python). Each system's share is measured with a profile hook and applied
     to the cost of the same run without it (``plain_us_per_ms``; ``profiled_us_per_ms``:
     with it). The hook slows Python more than C++, so the Python systems' shares are
-    upper estimates and Drake's a lower one."""
+    upper estimates and Drake's a lower one. Both runs fly one diagram (each from a fresh
+    context: the same mission). ``python_callbacks_per_step``: how often Drake calls a
+    Python system's method in a plant step; ``python_reentries_per_step``: how often those
+    methods call back into Drake (``Eval`` of an input, ...): each crossing costs a few µs
+    whatever the arithmetic (FACTS.md)."""
     md = make_mission_diagram(MissionScenario(duration_s=horizon_s))
     start = time.perf_counter()
     simulate_mission(md)
     plain = time.perf_counter() - start
-    md = make_mission_diagram(MissionScenario(duration_s=horizon_s))
     clock = _SystemClock(_callback_owners(md.diagram))
     start = time.perf_counter()
     sys.setprofile(clock)
@@ -84,7 +92,16 @@ def mission_step_costs(horizon_s: float) -> dict:
     scale = 1e3 / horizon_s  # s over horizon_s -> µs per simulated ms
     hooked = sum(clock.seconds.values())
     # Each system's share of the hooked run, applied to the plain run's cost.
-    costs = {name: seconds / hooked * plain * scale
-             for name, seconds in sorted(clock.seconds.items(), key=lambda x: -x[1])}
-    return dict(horizon_s=horizon_s, us_per_ms=costs, profiled_us_per_ms=total * scale,
-                plain_us_per_ms=plain * scale)
+    costs = {
+        name: seconds / hooked * plain * scale for name, seconds in sorted(clock.seconds.items(), key=lambda x: -x[1])
+    }
+    steps = horizon_s / md.flown.plant_time_step_s
+    return dict(
+        horizon_s=horizon_s,
+        us_per_ms=costs,
+        profiled_us_per_ms=total * scale,
+        plain_us_per_ms=plain * scale,
+        # What the dispatch costs with: Drake entering Python, Python re-entering Drake.
+        python_callbacks_per_step=clock.callbacks / steps,
+        python_reentries_per_step=clock.reentries / steps,
+    )

@@ -35,10 +35,12 @@ def _deviation(run, reference) -> dict:
     reference run on their common log grid, and the real-time factor."""
     n = min(len(run.time), len(reference.time))
     delta = run.fuselage_state[:n] - reference.fuselage_state[:n]
-    return dict(rtf=float(run.time[n - 1] / run.wall_time_s),
-                max_position_dev_m=float(np.abs(delta[:, 3:6]).max()),
-                max_attitude_dev_rad=float(np.abs(delta[:, 0:3]).max()),
-                diverged=run.divergence is not None)
+    return dict(
+        rtf=float(run.time[n - 1] / run.wall_time_s),
+        max_position_dev_m=float(np.abs(delta[:, 3:6]).max()),
+        max_attitude_dev_rad=float(np.abs(delta[:, 0:3]).max()),
+        diverged=run.divergence is not None,
+    )
 
 
 def hover_integrator_study(horizon_s: float, scenario: Scenario | None = None) -> dict:
@@ -60,24 +62,36 @@ def hover_integrator_study(horizon_s: float, scenario: Scenario | None = None) -
     for time_step in STUDY_TIME_STEPS_S:
         discrete = make_hover_diagram(scenario, time_step=time_step)
         cases[f"discrete_{1e3 * time_step:g}ms"] = _deviation(
-            run(diagram=discrete, context=discrete_context(discrete, hover, trim.context)), reference)
+            run(diagram=discrete, context=discrete_context(discrete, hover, trim.context)), reference
+        )
     for name, config in STUDY_CONTINUOUS.items():
         cases[f"continuous_{name}"] = _deviation(run(config), reference)
-    return dict(horizon_s=horizon_s, position_step_m=list(STUDY_POSITION_STEP_M),
-                reference=dict(integrator="runge_kutta5", accuracy=STUDY_REFERENCE.accuracy,
-                               rtf=float(reference.time[-1] / reference.wall_time_s)),
-                cases=cases)
+    return dict(
+        horizon_s=horizon_s,
+        position_step_m=list(STUDY_POSITION_STEP_M),
+        reference=dict(
+            integrator="runge_kutta5",
+            accuracy=STUDY_REFERENCE.accuracy,
+            rtf=float(reference.time[-1] / reference.wall_time_s),
+        ),
+        cases=cases,
+    )
 
 
-def hover_default_accuracy(horizon_s: float, scenario: Scenario | None = None) -> dict:
+def hover_default_accuracy(horizon_s: float, scenario: Scenario | None = None, *, hover=None) -> dict:
     """The default hover integrator's max deviation (position m, attitude rad) from the
     RK5 reference (``STUDY_REFERENCE``) over ``horizon_s`` after the study's position
-    step: what the bench's ``hover_rtf`` is bought with."""
-    scenario = scenario if scenario is not None else Scenario()
-    hover = make_hover_diagram(scenario)
-    trim = trim_and_linearize(hover).trim
+    step: what the bench's ``hover_rtf`` is bought with. ``hover``: (the hover diagram of
+    ``scenario``, its trim) if already built (the bench's hover stage has them)."""
+    if hover is None:
+        diagram = make_hover_diagram(scenario if scenario is not None else Scenario())
+        hover = diagram, trim_and_linearize(diagram).trim
+    diagram, trim = hover
     step = np.asarray(STUDY_POSITION_STEP_M, float)
-    reference = simulate_hover(hover, trim.context, horizon_s, position_target=step, config=STUDY_REFERENCE)
-    case = _deviation(simulate_hover(hover, trim.context, horizon_s, position_target=step), reference)
-    return dict(horizon_s=horizon_s, max_position_dev_m=case["max_position_dev_m"],
-                max_attitude_dev_rad=case["max_attitude_dev_rad"])
+    reference = simulate_hover(diagram, trim.context, horizon_s, position_target=step, config=STUDY_REFERENCE)
+    case = _deviation(simulate_hover(diagram, trim.context, horizon_s, position_target=step), reference)
+    return dict(
+        horizon_s=horizon_s,
+        max_position_dev_m=case["max_position_dev_m"],
+        max_attitude_dev_rad=case["max_attitude_dev_rad"],
+    )

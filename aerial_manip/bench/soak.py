@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from aerial_manip.bench.machine import machine, rss_mb
 from aerial_manip.core.config import Scenario
+from aerial_manip.core.machine import machine, rss_mb
 from aerial_manip.core.parallel import make_executor
 from aerial_manip.loops.hover.diagram import discrete_context, make_hover_diagram
 from aerial_manip.loops.hover.trim import trim_and_linearize
@@ -31,8 +31,9 @@ SOAK_RSS_PERIOD_S = 10.0
 # Bounds the soak must stay within: position from the hover point (m), roll/pitch and yaw
 # deviation (rad), arm joint deviation from the hold pose (rad), RSS growth between
 # minute 1 and the end (MB).
-SOAK_BOUNDS = dict(max_position_dev_m=1.0, max_attitude_dev_rad=np.radians(10.0), max_arm_joint_dev_rad=0.05,
-                   rss_growth_mb=20.0)
+SOAK_BOUNDS = dict(
+    max_position_dev_m=1.0, max_attitude_dev_rad=np.radians(10.0), max_arm_joint_dev_rad=0.05, rss_growth_mb=20.0
+)
 
 
 def soak_scenario(seed: int = 0) -> Scenario:
@@ -116,13 +117,17 @@ def soak(duration_s: float = SOAK_S, *, determinism_s: float = 20.0, seed: int =
         max_position_dev_m=float(np.linalg.norm(fuselage[:, 3:6] - fuselage[0, 3:6], axis=1).max()),
         max_attitude_dev_rad=float(np.abs(fuselage[:, 0:3] - fuselage[0, 0:3]).max()),
         max_arm_joint_dev_rad=float(np.abs(arm[:, 0:7] - arm[0, 0:7]).max()),
-        rss_growth_mb=float(after_minute[-1, 1] - after_minute[0, 1]))
+        rss_growth_mb=float(after_minute[-1, 1] - after_minute[0, 1]),
+    )
     # Per minute: a drift grows from minute to minute, a bounded response does not.
     distance = np.linalg.norm(fuselage[:, 3:6] - fuselage[0, 3:6], axis=1)
     minute = np.maximum(np.ceil(log["time"] / 60.0) - 1, 0).astype(int)  # t = 60 s closes minute 0
     figures["max_position_dev_per_minute_m"] = [float(distance[minute == m].max()) for m in np.unique(minute)]
-    figures["mean_position_offset_m"] = (fuselage[log["time"] >= 60.0, 3:6].mean(axis=0)
-                                         - fuselage[0, 3:6]).tolist() if log["time"][-1] >= 60.0 else None
+    figures["mean_position_offset_m"] = (
+        (fuselage[log["time"] >= 60.0, 3:6].mean(axis=0) - fuselage[0, 3:6]).tolist()
+        if log["time"][-1] >= 60.0
+        else None
+    )
     bounded = all(figures[name] <= bound for name, bound in SOAK_BOUNDS.items())
     here = soak_log_hash(determinism_s, seed)
     with make_executor("process", max_workers=1) as executor:
@@ -130,11 +135,21 @@ def soak(duration_s: float = SOAK_S, *, determinism_s: float = 20.0, seed: int =
     with make_executor("process", max_workers=2) as executor:
         pooled = [f.result() for f in [executor.submit(soak_log_hash, determinism_s, seed) for _ in range(2)]]
     hashes = dict(this_process=here, fresh_process=fresh, pool_worker_1=pooled[0], pool_worker_2=pooled[1])
-    return dict(duration_s=duration_s, seed=seed, scenario="hover, joint hold, light Dryden turbulence + gust, "
-                f"true-state feedback, discrete plant {1e3 * SOAK_TIME_STEP_S:g} ms", wall_s=float(log["wall_s"]), rtf=float(duration_s / log["wall_s"]),
-                **figures, bounds={k: float(v) for k, v in SOAK_BOUNDS.items()}, bounded=bool(bounded),
-                rss_mb=rss.tolist(), determinism_s=determinism_s, hashes=hashes,
-                bit_identical=len(set(hashes.values())) == 1)
+    return dict(
+        duration_s=duration_s,
+        seed=seed,
+        scenario="hover, joint hold, light Dryden turbulence + gust, "
+        f"true-state feedback, discrete plant {1e3 * SOAK_TIME_STEP_S:g} ms",
+        wall_s=float(log["wall_s"]),
+        rtf=float(duration_s / log["wall_s"]),
+        **figures,
+        bounds={k: float(v) for k, v in SOAK_BOUNDS.items()},
+        bounded=bool(bounded),
+        rss_mb=rss.tolist(),
+        determinism_s=determinism_s,
+        hashes=hashes,
+        bit_identical=len(set(hashes.values())) == 1,
+    )
 
 
 def run_soak(duration_s: float = SOAK_S, out=None, progress=None) -> dict:

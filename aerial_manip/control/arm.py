@@ -36,8 +36,9 @@ def JointHoldController_(T):
             - arm_torque
         """
 
-        def _construct(self, scenario: Scenario, q_desired, gains: ArmHoldConfig, target_input: bool = False,
-                       converter=None):
+        def _construct(
+            self, scenario: Scenario, q_desired, gains: ArmHoldConfig, target_input: bool = False, converter=None
+        ):
             LeafSystem_[T].__init__(self, converter)
             self._scenario, self._q_desired, self._gains = scenario, np.asarray(q_desired, float), gains
             self._target_input = bool(target_input)
@@ -47,12 +48,14 @@ def JointHoldController_(T):
             self._D = np.asarray(gains.damping_N_m_s_rad)
             self._arm_port = self.DeclareVectorInputPort("arm_state", 14)
             self._fuselage_port = self.DeclareVectorInputPort("fuselage_state", FUSELAGE_STATE_SIZE)
-            self.DeclareVectorOutputPort("arm_torque", 7, self._calc_torque,
-                                         prerequisites_of_calc={self.all_input_ports_ticket()})
+            self.DeclareVectorOutputPort(
+                "arm_torque", 7, self._calc_torque, prerequisites_of_calc={self.all_input_ports_ticket()}
+            )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._scenario, other._q_desired, other._gains, other._target_input,
-                            converter=converter)
+            Impl._construct(
+                self, other._scenario, other._q_desired, other._gains, other._target_input, converter=converter
+            )
 
         def _calc_torque(self, context, output):
             arm = self._arm_port.Eval(context)
@@ -62,8 +65,7 @@ def JointHoldController_(T):
             else:
                 target = self._target_port.Eval(context)
                 q_d, v_d = target[:7], target[7:]
-            tau = (self._K * (q_d - arm[:7]) + self._D * (v_d - arm[7:])
-                   + self._nominal.arm_gravity_compensation())
+            tau = self._K * (q_d - arm[:7]) + self._D * (v_d - arm[7:]) + self._nominal.arm_gravity_compensation()
             output.SetFromVector(tau)
 
     return Impl

@@ -69,10 +69,14 @@ class HelicopterModel:
         thrust = mass * scenario.gravity_m_s2 * layout.thrust_per_lift
         rate_moment = rotor_dynamics(layout, rotor).quasi_steady_rate_moment_H(thrust)
         return HelicopterModel(
-            total_mass_kg=mass, helicopter_mass_kg=float(plant.CalcTotalMass(context, [am.airframe])),
-            inertia_H=tuple(inertia.ravel()), rotor_rate_moment_H=tuple(np.asarray(rate_moment, float).ravel()),
-            R_Hm=tuple(X_Hm.rotation().matrix().ravel()), p_Hm_H=tuple(X_Hm.translation()),
-            gravity_m_s2=scenario.gravity_m_s2)
+            total_mass_kg=mass,
+            helicopter_mass_kg=float(plant.CalcTotalMass(context, [am.airframe])),
+            inertia_H=tuple(inertia.ravel()),
+            rotor_rate_moment_H=tuple(np.asarray(rate_moment, float).ravel()),
+            R_Hm=tuple(X_Hm.rotation().matrix().ravel()),
+            p_Hm_H=tuple(X_Hm.translation()),
+            gravity_m_s2=scenario.gravity_m_s2,
+        )
 
     # Cached: the controllers read them at every evaluation (a frozen dataclass
     # still lets cached_property fill the instance dict).
@@ -172,8 +176,9 @@ def PositionController_(T):
             - acceleration_target
         """
 
-        def _construct(self, model: HelicopterModel, gains: HelicopterControlConfig, integral_period_s: float = 0.0,
-                       converter=None):
+        def _construct(
+            self, model: HelicopterModel, gains: HelicopterControlConfig, integral_period_s: float = 0.0, converter=None
+        ):
             LeafSystem_[T].__init__(self, converter)
             self._model, self._gains, self._integral_period_s = model, gains, integral_period_s
             self._state_port = self.DeclareVectorInputPort("fuselage_state", FUSELAGE_STATE_SIZE)
@@ -198,15 +203,15 @@ def PositionController_(T):
             # The three outputs share one computation per context.
             self._lift_cache = self.DeclareCacheEntry(
                 description="acceleration and lift vector",
-                value_producer=ValueProducer(allocate=lambda: AbstractValue.Make(None),
-                                             calc=self._calc_lift_cache),
-                prerequisites_of_calc=inputs)
+                value_producer=ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_lift_cache),
+                prerequisites_of_calc=inputs,
+            )
             cached = {self._lift_cache.ticket()}
             self.DeclareVectorOutputPort("lift_command", 1, self._calc_lift, prerequisites_of_calc=cached)
-            self.DeclareVectorOutputPort("attitude_target", 2, self._calc_attitude,
-                                         prerequisites_of_calc=cached)
-            self.DeclareVectorOutputPort("acceleration_target", 3, self._calc_acceleration,
-                                         prerequisites_of_calc=cached)
+            self.DeclareVectorOutputPort("attitude_target", 2, self._calc_attitude, prerequisites_of_calc=cached)
+            self.DeclareVectorOutputPort(
+                "acceleration_target", 3, self._calc_acceleration, prerequisites_of_calc=cached
+            )
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._model, other._gains, other._integral_period_s, converter=converter)
@@ -222,7 +227,7 @@ def PositionController_(T):
             limit = self._gains.integral_error_limit_m
             e = np.clip(self._target_port.Eval(context) - s[3:6], -limit, limit)
             speed_squared = s[9] * s[9] + s[10] * s[10] + s[11] * s[11]
-            return e if speed_squared < self._gains.integral_speed_limit_m_s ** 2 else 0.0 * e
+            return e if speed_squared < self._gains.integral_speed_limit_m_s**2 else 0.0 * e
 
         def _integral_state(self, context):
             if self._integral == "continuous":
@@ -316,8 +321,14 @@ def AttitudeController_(T):
             - hub_torque_command
         """
 
-        def _construct(self, model: HelicopterModel, gains: HelicopterControlConfig,
-                       scenario: Scenario | None = None, open_loop: bool = False, converter=None):
+        def _construct(
+            self,
+            model: HelicopterModel,
+            gains: HelicopterControlConfig,
+            scenario: Scenario | None = None,
+            open_loop: bool = False,
+            converter=None,
+        ):
             LeafSystem_[T].__init__(self, converter)
             self._model, self._gains, self._scenario = model, gains, scenario
             self._open_loop = open_loop
@@ -329,20 +340,21 @@ def AttitudeController_(T):
             self._nominal = None
             if gains.decoupling == "D_tilde":
                 if scenario is None:
-                    raise ValueError("helicopter_control.decoupling: D_tilde needs the scenario "
-                                     "(nominal whole-system model)")
+                    raise ValueError(
+                        "helicopter_control.decoupling: D_tilde needs the scenario (nominal whole-system model)"
+                    )
                 self._nominal = NominalModel(scenario, T)
                 self._arm_port = self.DeclareVectorInputPort("arm_state", 14)
                 self._accel_port = self.DeclareVectorInputPort("acceleration_target", 3)
             self._compensation_port = None
             if gains.compensator:
                 self._compensation_port = self.DeclareVectorInputPort("compensation_torque", 3)
-            self.DeclareVectorOutputPort("hub_torque_command", 2, self._calc_torque,
-                                         prerequisites_of_calc={self.all_input_ports_ticket()})
+            self.DeclareVectorOutputPort(
+                "hub_torque_command", 2, self._calc_torque, prerequisites_of_calc={self.all_input_ports_ticket()}
+            )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._model, other._gains, other._scenario, other._open_loop,
-                            converter=converter)
+            Impl._construct(self, other._model, other._gains, other._scenario, other._open_loop, converter=converter)
 
         def desired_angular_acceleration(self, context):
             """(u̇_d in H, u, R_WH, state): the Fig. 4 cascade up to the block D."""
@@ -350,8 +362,7 @@ def AttitudeController_(T):
             R_WH, u = body_rates(s)
             target = self._target_port.Eval(context)
             k_q, k_u = self._gains.k_q_1_s, self._gains.k_u_1_s
-            rpy_dot_d = [k_q * (target[0] - s[0]), k_q * (target[1] - s[1]),
-                         yaw_rate_from_body_rates(s[0:3], u)]
+            rpy_dot_d = [k_q * (target[0] - s[0]), k_q * (target[1] - s[1]), yaw_rate_from_body_rates(s[0:3], u)]
             u_d = euler_rates_to_body_rates(s[0:3], rpy_dot_d)
             u_dot_d = np.array([k_u * (u_d[0] - u[0]), k_u * (u_d[1] - u[1]), 0.0 * u[2]])
             if self._open_loop:
@@ -368,8 +379,7 @@ def AttitudeController_(T):
                 torque = inverse_rotational_dynamics(self._model, u, u_dot_d)
             else:
                 self._nominal.set_state(s, self._arm_port.Eval(context))
-                generalized = self._nominal.fuselage_inverse_dynamics(
-                    R_WH @ u_dot_d, self._accel_port.Eval(context))
+                generalized = self._nominal.fuselage_inverse_dynamics(R_WH @ u_dot_d, self._accel_port.Eval(context))
                 torque = R_WH.T @ generalized[:3] + rotor_rate_torque(self._model, u)
             if self._compensation_port is not None:
                 torque = torque - self._compensation_port.Eval(context)
@@ -406,8 +416,9 @@ def YawController_(T):
             self._compensation_port = None
             if gains.compensator:
                 self._compensation_port = self.DeclareVectorInputPort("compensation_torque", 3)
-            self.DeclareVectorOutputPort("yaw_torque_command", 1, self._calc_torque,
-                                         prerequisites_of_calc={self.all_input_ports_ticket()})
+            self.DeclareVectorOutputPort(
+                "yaw_torque_command", 1, self._calc_torque, prerequisites_of_calc={self.all_input_ports_ticket()}
+            )
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._model, other._gains, converter=converter)
@@ -463,10 +474,12 @@ def Compensator_(T):
             self._R_Hm = np.reshape(model.R_Hm, (3, 3))
             self._p_m_cm_H = -np.asarray(model.p_Hm_H)
             self._wrench_port = self.DeclareVectorInputPort("ft_wrench", 6)
-            self.DeclareVectorOutputPort("compensation_torque", 3, self._calc,
-                                         prerequisites_of_calc={self.all_input_ports_ticket()})
-            self.DeclareVectorOutputPort("interaction_force", 3, self._calc_force,
-                                         prerequisites_of_calc={self.all_input_ports_ticket()})
+            self.DeclareVectorOutputPort(
+                "compensation_torque", 3, self._calc, prerequisites_of_calc={self.all_input_ports_ticket()}
+            )
+            self.DeclareVectorOutputPort(
+                "interaction_force", 3, self._calc_force, prerequisites_of_calc={self.all_input_ports_ticket()}
+            )
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._model, converter=converter)

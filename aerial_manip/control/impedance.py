@@ -75,8 +75,8 @@ def ee_target_vector(p_WE, rpy_WE, v_WE_W=(0.0, 0.0, 0.0), w_WE_W=(0.0, 0.0, 0.0
 def _law_parameters(config: ImpedanceConfig, am, gravity_m_s2: float) -> np.ndarray:
     """The law's parameter vector (lwr_kernel's layout) from the configuration and the arm."""
     P = np.zeros(lwr_kernel.N_PARAMETERS)
-    P[lwr_kernel.P_K:lwr_kernel.P_K + 6] = config.stiffness_diag
-    P[lwr_kernel.P_D:lwr_kernel.P_D + 6] = config.damping_diag
+    P[lwr_kernel.P_K : lwr_kernel.P_K + 6] = config.stiffness_diag
+    P[lwr_kernel.P_D : lwr_kernel.P_D + 6] = config.damping_diag
     P[lwr_kernel.P_COG_K], P[lwr_kernel.P_COG_C] = config.cog_stiffness_N_m, config.cog_damping_N_s_m
     P[lwr_kernel.P_NS_DAMPING] = config.null_space_damping_N_m_s_rad
     P[lwr_kernel.P_LIMIT_K] = config.joint_limit_stiffness_N_m_rad
@@ -84,19 +84,22 @@ def _law_parameters(config: ImpedanceConfig, am, gravity_m_s2: float) -> np.ndar
     wall = config.wall
     P[lwr_kernel.P_WALL_ON] = 1.0 if wall.enabled else 0.0
     P[lwr_kernel.P_WALL_OFFSET], P[lwr_kernel.P_WALL_K], P[lwr_kernel.P_WALL_C] = (
-        wall.offset_m, wall.stiffness_N_m, wall.damping_N_s_m)
-    P[lwr_kernel.P_WALL_N:lwr_kernel.P_WALL_N + 3] = np.asarray(wall.normal_m, float) / np.linalg.norm(wall.normal_m)
-    P[lwr_kernel.P_PLANE_N:lwr_kernel.P_PLANE_N + 3] = config.plane_unit_normal_H()
-    P[lwr_kernel.P_PLANE_P:lwr_kernel.P_PLANE_P + 3] = config.plane_point_H_m
+        wall.offset_m,
+        wall.stiffness_N_m,
+        wall.damping_N_s_m,
+    )
+    P[lwr_kernel.P_WALL_N : lwr_kernel.P_WALL_N + 3] = np.asarray(wall.normal_m, float) / np.linalg.norm(wall.normal_m)
+    P[lwr_kernel.P_PLANE_N : lwr_kernel.P_PLANE_N + 3] = config.plane_unit_normal_H()
+    P[lwr_kernel.P_PLANE_P : lwr_kernel.P_PLANE_P + 3] = config.plane_point_H_m
     P[lwr_kernel.P_YAW_MODE] = 1.0 if config.mode == "yaw_axis" else 0.0
     P[lwr_kernel.P_AT_COG] = 1.0 if config.cog_force_point == "cog" else 0.0
     P[lwr_kernel.P_YAW_HOME_K] = config.yaw_home_stiffness_N_m_rad
     P[lwr_kernel.P_GRAVITY] = gravity_m_s2
     margin = config.joint_limit_margin_rad
-    P[lwr_kernel.P_Q_LOW:lwr_kernel.P_Q_LOW + 7] = [j.position_lower_limits()[0] + margin for j in am.arm_joints]
-    P[lwr_kernel.P_Q_HIGH:lwr_kernel.P_Q_HIGH + 7] = [j.position_upper_limits()[0] - margin for j in am.arm_joints]
+    P[lwr_kernel.P_Q_LOW : lwr_kernel.P_Q_LOW + 7] = [j.position_lower_limits()[0] + margin for j in am.arm_joints]
+    P[lwr_kernel.P_Q_HIGH : lwr_kernel.P_Q_HIGH + 7] = [j.position_upper_limits()[0] - margin for j in am.arm_joints]
     limits = [am.plant.GetJointActuatorByName(j.name(), am.arm).effort_limit() for j in am.arm_joints]
-    P[lwr_kernel.P_TAU_LIMIT:lwr_kernel.P_TAU_LIMIT + 7] = config.torque_limit_fraction * np.asarray(limits)
+    P[lwr_kernel.P_TAU_LIMIT : lwr_kernel.P_TAU_LIMIT + 7] = config.torque_limit_fraction * np.asarray(limits)
     return P
 
 
@@ -185,28 +188,36 @@ def CartesianImpedanceController_(T):
             # torque (and τ_ψ), which the lean cache entry computes without the parts.
             self._terms_cache = self.DeclareCacheEntry(
                 description="torque terms",
-                value_producer=ValueProducer(allocate=lambda: AbstractValue.Make(dict()),
-                                             calc=self._calc_terms_cache),
-                prerequisites_of_calc=law_inputs)
+                value_producer=ValueProducer(allocate=lambda: AbstractValue.Make(dict()), calc=self._calc_terms_cache),
+                prerequisites_of_calc=law_inputs,
+            )
             # Mode yaw_axis shares the law's result with ψ_d's rate (a cache entry); otherwise
             # the output computes it directly (one callback a step fewer).
             if self._yaw_mode:
                 self._step_cache = self.DeclareCacheEntry(
                     description="torque and yaw torque",
-                    value_producer=ValueProducer(allocate=lambda: AbstractValue.Make((None, None)),
-                                                 calc=self._calc_step_cache),
-                    prerequisites_of_calc=law_inputs)
-                self.DeclareVectorOutputPort("arm_torque", NUM_ARM_JOINTS, self._calc_torque,
-                                             prerequisites_of_calc={self._step_cache.ticket()})
+                    value_producer=ValueProducer(
+                        allocate=lambda: AbstractValue.Make((None, None)), calc=self._calc_step_cache
+                    ),
+                    prerequisites_of_calc=law_inputs,
+                )
+                self.DeclareVectorOutputPort(
+                    "arm_torque", NUM_ARM_JOINTS, self._calc_torque, prerequisites_of_calc={self._step_cache.ticket()}
+                )
             else:
-                self.DeclareVectorOutputPort("arm_torque", NUM_ARM_JOINTS, self._calc_torque_direct,
-                                             prerequisites_of_calc=law_inputs)
-            self.DeclareVectorOutputPort("ee_position_error", 3, self._calc_position_error,
-                                         prerequisites_of_calc=states | {self._target_port.ticket()})
-            self.DeclareVectorOutputPort("cog_distance", 1, self._calc_cog_distance,
-                                         prerequisites_of_calc=states)
-            self.DeclareVectorOutputPort("ee_position_m", 3, self._calc_position_m,
-                                         prerequisites_of_calc={self._arm_port.ticket()})
+                self.DeclareVectorOutputPort(
+                    "arm_torque", NUM_ARM_JOINTS, self._calc_torque_direct, prerequisites_of_calc=law_inputs
+                )
+            self.DeclareVectorOutputPort(
+                "ee_position_error",
+                3,
+                self._calc_position_error,
+                prerequisites_of_calc=states | {self._target_port.ticket()},
+            )
+            self.DeclareVectorOutputPort("cog_distance", 1, self._calc_cog_distance, prerequisites_of_calc=states)
+            self.DeclareVectorOutputPort(
+                "ee_position_m", 3, self._calc_position_m, prerequisites_of_calc={self._arm_port.ticket()}
+            )
             if self._yaw_mode:
                 if self._time_step > 0.0:  # ψ_d by explicit Euler (its rate is slow and bounded)
                     yaw_state = self.DeclareDiscreteState(1)
@@ -257,8 +268,15 @@ def CartesianImpedanceController_(T):
             """(τ_d (7), τ_ψ) at ``context``: ``lwr_kernel.impedance_torque``."""
             arm, s = self._inputs(context)
             home = context.get_numeric_parameter(self._yaw_home_index)[0] if self._yaw_mode else 0.0
-            return self._step_law(*self._chain_arrays, self._parameters, s, arm,
-                                  np.asarray(self._target_port.Eval(context)), self._target_in_base, home)
+            return self._step_law(
+                *self._chain_arrays,
+                self._parameters,
+                s,
+                arm,
+                np.asarray(self._target_port.Eval(context)),
+                self._target_in_base,
+                home,
+            )
 
         def _calc_step_cache(self, context, value):
             value.set_value(self._step(context))
@@ -280,8 +298,7 @@ def CartesianImpedanceController_(T):
             limit = cfg.yaw_rate_limit_rad_s
             rate = min(max(rate, T(-limit)), T(limit))
             lead = wrap_angle(self._yaw_target(context) - self._fuselage_port.Eval(context)[2])
-            if (lead > cfg.yaw_offset_limit_rad and rate > 0) or (
-                    lead < -cfg.yaw_offset_limit_rad and rate < 0):
+            if (lead > cfg.yaw_offset_limit_rad and rate > 0) or (lead < -cfg.yaw_offset_limit_rad and rate < 0):
                 rate = 0.0 * rate
             return rate
 
@@ -291,7 +308,8 @@ def CartesianImpedanceController_(T):
 
         def _yaw_update(self, context, state):
             state.get_mutable_vector().SetFromVector(
-                [self._yaw_target(context) + self._time_step * self._yaw_rate(context)])
+                [self._yaw_target(context) + self._time_step * self._yaw_rate(context)]
+            )
 
         def set_yaw_target(self, context, yaw_rad) -> None:
             """Mode yaw_axis: sets the integrator ψ_d and the home heading ψ_home (rad) in
@@ -318,13 +336,44 @@ def CartesianImpedanceController_(T):
             p_d, R_d, v_d, w_d = self._target_W(self._target_port.Eval(context), s)
             home = context.get_numeric_parameter(self._yaw_home_index)[0] if self._yaw_mode else 0.0
             result = self._law(*self._chain_arrays, self._parameters, s, arm, p_d, R_d, v_d, w_d, home)
-            (total, unclipped, cartesian, wall, null_space, cog, gravity, J, J_pinv, cog_force, wrench, p_WE, p_mE,
-             cog_distance, yaw_torque, J_8, J_8_pinv, null_space_8, cog_8) = result
-            terms = dict(cartesian=cartesian, wall=wall, null_space=null_space, cog=cog, gravity=gravity,
-                         unclipped=unclipped, total=total, J=J, J_pinv=J_pinv, cog_force=cog_force, wrench_W=wrench)
+            (
+                total,
+                unclipped,
+                cartesian,
+                wall,
+                null_space,
+                cog,
+                gravity,
+                J,
+                J_pinv,
+                cog_force,
+                wrench,
+                p_WE,
+                p_mE,
+                cog_distance,
+                yaw_torque,
+                J_8,
+                J_8_pinv,
+                null_space_8,
+                cog_8,
+            ) = result
+            terms = dict(
+                cartesian=cartesian,
+                wall=wall,
+                null_space=null_space,
+                cog=cog,
+                gravity=gravity,
+                unclipped=unclipped,
+                total=total,
+                J=J,
+                J_pinv=J_pinv,
+                cog_force=cog_force,
+                wrench_W=wrench,
+            )
             if self._yaw_mode:
-                terms.update(J_8=J_8, J_8_pinv=J_8_pinv, cog_8=cog_8, null_space_8=null_space_8, yaw_torque=yaw_torque,
-                             yaw=s[2])
+                terms.update(
+                    J_8=J_8, J_8_pinv=J_8_pinv, cog_8=cog_8, null_space_8=null_space_8, yaw_torque=yaw_torque, yaw=s[2]
+                )
             return terms
 
         # ----------------------------------------------------------------------------
@@ -332,8 +381,9 @@ def CartesianImpedanceController_(T):
             """The ``ee_target`` (12, zero twist) that is E's current world pose (float)."""
             if T is not float:
                 raise TypeError("ee_target_here is for the float controller")
-            p_WE, R_WE, _, _ = self._points(*self._chain_arrays, np.asarray(fuselage_state, float),
-                                            np.asarray(arm_state, float)[0:7])
+            p_WE, R_WE, _, _ = self._points(
+                *self._chain_arrays, np.asarray(fuselage_state, float), np.asarray(arm_state, float)[0:7]
+            )
             return ee_target_vector(p_WE, rpy_from_rotation(R_WE))
 
     return Impl
@@ -360,12 +410,14 @@ def JointTorqueLag_(T):
             - torque
         """
 
-        def _construct(self, time_constant_s: float, size: int = NUM_ARM_JOINTS, time_step: float = 0.0,
-                       converter=None):
+        def _construct(
+            self, time_constant_s: float, size: int = NUM_ARM_JOINTS, time_step: float = 0.0, converter=None
+        ):
             LeafSystem_[T].__init__(self, converter)
             if not (math.isfinite(time_constant_s) and time_constant_s > 0):
-                raise ConfigError(f"impedance.torque_lag_s: JointTorqueLag needs a time constant > 0, "
-                                  f"got {time_constant_s}")
+                raise ConfigError(
+                    f"impedance.torque_lag_s: JointTorqueLag needs a time constant > 0, got {time_constant_s}"
+                )
             self._time_constant, self._size, self._time_step = float(time_constant_s), int(size), float(time_step)
             self._command_port = self.DeclareVectorInputPort("torque_command", self._size)
             if self._time_step > 0.0:

@@ -60,8 +60,21 @@ class ChainModel:
 
     def arrays(self) -> tuple:
         """The arrays in the order the kernel functions take them."""
-        return (self.R_Hm, self.p_Hm, self.R_PF, self.p_PF, self.axis, self.R_MC, self.p_MC, self.link_mass,
-                self.link_com, float(self.tool_mass), self.tool_com, self.R_7E, self.p_7E)
+        return (
+            self.R_Hm,
+            self.p_Hm,
+            self.R_PF,
+            self.p_PF,
+            self.axis,
+            self.R_MC,
+            self.p_MC,
+            self.link_mass,
+            self.link_com,
+            float(self.tool_mass),
+            self.tool_com,
+            self.R_7E,
+            self.p_7E,
+        )
 
     @staticmethod
     def from_plant(am) -> "ChainModel":
@@ -89,8 +102,9 @@ class ChainModel:
         link_7 = am.arm_bodies[7]
         tool_bodies = [plant.get_body(index) for index in plant.GetBodyIndices(am.gripper)] if am.gripper else []
         arm_body_ids = {int(body.index()) for body in am.arm_bodies}
-        tool_bodies += [plant.get_body(index) for index in plant.GetBodyIndices(am.arm)
-                        if int(index) not in arm_body_ids]
+        tool_bodies += [
+            plant.get_body(index) for index in plant.GetBodyIndices(am.arm) if int(index) not in arm_body_ids
+        ]
         tool_mass, tool_moment = 0.0, np.zeros(3)
         for body in tool_bodies:
             X_7B = plant.CalcRelativeTransform(context, link_7.body_frame(), body.body_frame())
@@ -98,15 +112,27 @@ class ChainModel:
             tool_moment += body.default_mass() * (X_7B @ body.default_com())
         tool_com = tool_moment / tool_mass if tool_mass > 0 else np.zeros(3)
         X_7E = plant.CalcRelativeTransform(context, link_7.body_frame(), am.frame_E)
-        return ChainModel(R_Hm=X_Hm.rotation().matrix(), p_Hm=X_Hm.translation().copy(), R_PF=np.array(R_PF),
-                          p_PF=np.array(p_PF), axis=np.array(axes), R_MC=np.array(R_MC), p_MC=np.array(p_MC),
-                          link_mass=link_mass, link_com=link_com, tool_mass=float(tool_mass), tool_com=tool_com,
-                          R_7E=X_7E.rotation().matrix(), p_7E=X_7E.translation().copy())
+        return ChainModel(
+            R_Hm=X_Hm.rotation().matrix(),
+            p_Hm=X_Hm.translation().copy(),
+            R_PF=np.array(R_PF),
+            p_PF=np.array(p_PF),
+            axis=np.array(axes),
+            R_MC=np.array(R_MC),
+            p_MC=np.array(p_MC),
+            link_mass=link_mass,
+            link_com=link_com,
+            tool_mass=float(tool_mass),
+            tool_com=tool_com,
+            R_7E=X_7E.rotation().matrix(),
+            p_7E=X_7E.translation().copy(),
+        )
 
 
 # --------------------------------------------------------------------------------------
 # Small linear algebra, written out (numba and object arrays alike).
 # --------------------------------------------------------------------------------------
+
 
 def _zeros(shape, zero):
     """An array of zeros of ``zero``'s scalar type (the compiled twin: plain float zeros)."""
@@ -253,8 +279,10 @@ def damped_pinv(J, damping, zero):
 # Kinematics of the chain.
 # --------------------------------------------------------------------------------------
 
-def chain_kinematics(R_Hm, p_Hm, R_PF, p_PF, axis, R_MC, p_MC, link_mass, link_com, tool_mass, tool_com, R_7E, p_7E,
-                     fuselage_state, q):
+
+def chain_kinematics(
+    R_Hm, p_Hm, R_PF, p_PF, axis, R_MC, p_MC, link_mass, link_com, tool_mass, tool_com, R_7E, p_7E, fuselage_state, q
+):
     """Link frames, joint axes and origins, the tcp, the arm's CoM, in W.
 
     Returns (R_links (8,3,3), p_links (8,3), z (7,3) joint axes in W, o (7,3) joint
@@ -342,21 +370,42 @@ def orientation_error(R_d, R, zero):
 
 # Layout of the law's parameters (one float vector, so numba gets plain data): the
 # start index of each entry (vectors: 3, 6 or 7 long).
-P_K = 0             # K_x (6), diagonal in m: [x, y, z, rx, ry, rz]
-P_D = 6             # D_x (6), diagonal in m
+P_K = 0  # K_x (6), diagonal in m: [x, y, z, rx, ry, rz]
+P_D = 6  # D_x (6), diagonal in m
 P_COG_K, P_COG_C, P_NS_DAMPING, P_LIMIT_K, P_PINV = 12, 13, 14, 15, 16
 P_WALL_ON, P_WALL_OFFSET, P_WALL_K, P_WALL_C = 17, 18, 19, 20
-P_WALL_N = 21       # unit wall normal in m (3)
-P_PLANE_N = 24      # unit normal of P in H (3)
-P_PLANE_P = 27      # a point of P in H (3)
+P_WALL_N = 21  # unit wall normal in m (3)
+P_PLANE_N = 24  # unit normal of P in H (3)
+P_PLANE_P = 27  # a point of P in H (3)
 P_YAW_MODE, P_AT_COG, P_YAW_HOME_K, P_GRAVITY = 30, 31, 32, 33
-P_Q_LOW, P_Q_HIGH, P_TAU_LIMIT = 34, 41, 48   # (7 each)
+P_Q_LOW, P_Q_HIGH, P_TAU_LIMIT = 34, 41, 48  # (7 each)
 N_PARAMETERS = 55
 ELBOW_LINK = 4
 
 
-def impedance_law(R_Hm, p_Hm, R_PF, p_PF, axis, R_MC, p_MC, link_mass, link_com, tool_mass, tool_com, R_7E, p_7E,
-                  parameters, fuselage_state, arm_state, p_d, R_d, v_d, w_d, yaw_home):
+def impedance_law(
+    R_Hm,
+    p_Hm,
+    R_PF,
+    p_PF,
+    axis,
+    R_MC,
+    p_MC,
+    link_mass,
+    link_com,
+    tool_mass,
+    tool_com,
+    R_7E,
+    p_7E,
+    parameters,
+    fuselage_state,
+    arm_state,
+    p_d,
+    R_d,
+    v_d,
+    w_d,
+    yaw_home,
+):
     """τ_d of eq. (11) and its parts, for a target pose and twist of E in W.
 
     Returns a tuple: (total (7, clipped), unclipped, cartesian, wall, null_space, cog (τ_CoG
@@ -367,8 +416,22 @@ def impedance_law(R_Hm, p_Hm, R_PF, p_PF, axis, R_MC, p_MC, link_mass, link_com,
     zero = arm_state[0] * 0.0
     q, v_arm = arm_state[0:7], arm_state[7:14]
     R_links, p_links, z, o, R_WE, p_WE, r_cog, J_cog, com_W, masses = chain_kinematics(
-        R_Hm, p_Hm, R_PF, p_PF, axis, R_MC, p_MC, link_mass, link_com, tool_mass, tool_com, R_7E, p_7E,
-        fuselage_state, q)
+        R_Hm,
+        p_Hm,
+        R_PF,
+        p_PF,
+        axis,
+        R_MC,
+        p_MC,
+        link_mass,
+        link_com,
+        tool_mass,
+        tool_com,
+        R_7E,
+        p_7E,
+        fuselage_state,
+        q,
+    )
     w_H, v_H, p_WH = fuselage_state[6:9], fuselage_state[9:12], fuselage_state[3:6]
     R_Wm, p_Wm = R_links[0], p_links[0]
     # J_q: E's translational rows (v) over its rotational rows (w), arm joints only.
@@ -386,7 +449,7 @@ def impedance_law(R_Hm, p_Hm, R_PF, p_PF, axis, R_MC, p_MC, link_mass, link_com,
     e_r = _matTvec(R_Wm, orientation_error(R_d, R_WE, zero), zero)
     de_p = _matTvec(R_Wm, v_d - v_WE, zero)
     de_r = _matTvec(R_Wm, w_d - w_WE, zero)
-    K, D = parameters[P_K:P_K + 6], parameters[P_D:P_D + 6]
+    K, D = parameters[P_K : P_K + 6], parameters[P_D : P_D + 6]
     force_m = K[0:3] * e_p + D[0:3] * de_p
     torque_m = K[3:6] * e_r + D[3:6] * de_r
     wrench = _zeros(6, zero)
@@ -396,7 +459,7 @@ def impedance_law(R_Hm, p_Hm, R_PF, p_PF, axis, R_MC, p_MC, link_mass, link_com,
     # The protection wall, fixed in m: a normal force on E only, so it slides.
     tau_wall = _zeros(N_JOINTS, zero)
     if parameters[P_WALL_ON] > 0.5:
-        n_W = _matvec(R_Wm, parameters[P_WALL_N:P_WALL_N + 3], zero)
+        n_W = _matvec(R_Wm, parameters[P_WALL_N : P_WALL_N + 3], zero)
         penetration = parameters[P_WALL_OFFSET] - _dot(n_W, p_WE - p_Wm, zero)
         if penetration > 0:
             force = parameters[P_WALL_K] * penetration - parameters[P_WALL_C] * _dot(n_W, v_rel[0:3], zero)
@@ -416,8 +479,8 @@ def impedance_law(R_Hm, p_Hm, R_PF, p_PF, axis, R_MC, p_MC, link_mass, link_com,
         d_dot[0], d_dot[1] = v_cog[0] + swirl[0], v_cog[1] + swirl[1]
     else:
         R_WH = _rotation_rpy(fuselage_state[0], fuselage_state[1], fuselage_state[2], zero)
-        n_P = _matvec(R_WH, parameters[P_PLANE_N:P_PLANE_N + 3], zero)
-        p_P = p_WH + _matvec(R_WH, parameters[P_PLANE_P:P_PLANE_P + 3], zero)
+        n_P = _matvec(R_WH, parameters[P_PLANE_N : P_PLANE_N + 3], zero)
+        p_P = p_WH + _matvec(R_WH, parameters[P_PLANE_P : P_PLANE_P + 3], zero)
         cog_distance = _dot(n_P, r_cog - p_P, zero)
         d = n_P * cog_distance
         d_dot = n_P * _dot(n_P, v_cog, zero)
@@ -428,7 +491,11 @@ def impedance_law(R_Hm, p_Hm, R_PF, p_PF, axis, R_MC, p_MC, link_mass, link_com,
         p_W4 = p_links[ELBOW_LINK]
         J_4 = point_jacobian(z, o, p_W4, ELBOW_LINK, zero)
     joint_terms = v_arm * (-parameters[P_NS_DAMPING])
-    q_low, q_high, k_limit = parameters[P_Q_LOW:P_Q_LOW + 7], parameters[P_Q_HIGH:P_Q_HIGH + 7], parameters[P_LIMIT_K]
+    q_low, q_high, k_limit = (
+        parameters[P_Q_LOW : P_Q_LOW + 7],
+        parameters[P_Q_HIGH : P_Q_HIGH + 7],
+        parameters[P_LIMIT_K],
+    )
     for j in range(N_JOINTS):  # joint-limit avoidance inside the margin
         if q[j] > q_high[j]:
             joint_terms[j] = joint_terms[j] - k_limit * (q[j] - q_high[j])
@@ -440,7 +507,7 @@ def impedance_law(R_Hm, p_Hm, R_PF, p_PF, axis, R_MC, p_MC, link_mass, link_com,
     tau_nsp = tau_cog - _matTvec(P_null, tau_cog, zero)
     gravity = gravity_compensation(z, o, com_W, masses, parameters[P_GRAVITY], zero)
     unclipped = tau_cart + tau_wall + tau_nsp + gravity
-    limit = parameters[P_TAU_LIMIT:P_TAU_LIMIT + 7]
+    limit = parameters[P_TAU_LIMIT : P_TAU_LIMIT + 7]
     total = _zeros(N_JOINTS, zero)
     for j in range(N_JOINTS):
         value = unclipped[j]
@@ -482,16 +549,50 @@ def impedance_law(R_Hm, p_Hm, R_PF, p_PF, axis, R_MC, p_MC, link_mass, link_com,
         tau_nsp_8 = tau_cog_8 - _matTvec(_matmul(J_8_pinv, J_8, zero), tau_cog_8, zero)
         yaw_torque = tau_nsp_8[0]
     p_mE = _matTvec(R_Wm, p_WE - p_Wm, zero)
-    return (total, unclipped, tau_cart, tau_wall, tau_nsp, tau_cog, gravity, J, J_pinv, f_cog, wrench, p_WE, p_mE,
-            cog_distance, yaw_torque, J_8, J_8_pinv, tau_nsp_8, tau_cog_8)
+    return (
+        total,
+        unclipped,
+        tau_cart,
+        tau_wall,
+        tau_nsp,
+        tau_cog,
+        gravity,
+        J,
+        J_pinv,
+        f_cog,
+        wrench,
+        p_WE,
+        p_mE,
+        cog_distance,
+        yaw_torque,
+        J_8,
+        J_8_pinv,
+        tau_nsp_8,
+        tau_cog_8,
+    )
 
 
-def chain_points(R_Hm, p_Hm, R_PF, p_PF, axis, R_MC, p_MC, link_mass, link_com, tool_mass, tool_com, R_7E, p_7E,
-                 fuselage_state, q):
+def chain_points(
+    R_Hm, p_Hm, R_PF, p_PF, axis, R_MC, p_MC, link_mass, link_com, tool_mass, tool_com, R_7E, p_7E, fuselage_state, q
+):
     """(p_WE, R_WE, p_mE, r_cog (W)) only: what the cheap outputs need."""
     R_links, p_links, z, o, R_WE, p_WE, r_cog, J_cog, com_W, masses = chain_kinematics(
-        R_Hm, p_Hm, R_PF, p_PF, axis, R_MC, p_MC, link_mass, link_com, tool_mass, tool_com, R_7E, p_7E,
-        fuselage_state, q)
+        R_Hm,
+        p_Hm,
+        R_PF,
+        p_PF,
+        axis,
+        R_MC,
+        p_MC,
+        link_mass,
+        link_com,
+        tool_mass,
+        tool_com,
+        R_7E,
+        p_7E,
+        fuselage_state,
+        q,
+    )
     return p_WE, R_WE, _matTvec(R_links[0], p_WE - p_links[0], q[0] * 0.0), r_cog
 
 
@@ -512,15 +613,55 @@ def target_in_world(R_Hm, p_Hm, target, fuselage_state, in_base):
     return p, _matmul(R_Wm, R_d, zero), v, w_W + _matvec(R_Wm, target[9:12], zero)
 
 
-def impedance_torque(R_Hm, p_Hm, R_PF, p_PF, axis, R_MC, p_MC, link_mass, link_com, tool_mass, tool_com, R_7E, p_7E,
-                     parameters, fuselage_state, arm_state, target, in_base, yaw_home):
+def impedance_torque(
+    R_Hm,
+    p_Hm,
+    R_PF,
+    p_PF,
+    axis,
+    R_MC,
+    p_MC,
+    link_mass,
+    link_com,
+    tool_mass,
+    tool_com,
+    R_7E,
+    p_7E,
+    parameters,
+    fuselage_state,
+    arm_state,
+    target,
+    in_base,
+    yaw_home,
+):
     """What the controller's step needs of ``impedance_law``: (τ_d (7, clipped), τ_ψ (the
     yaw joint's null-space torque, mode yaw axis; 0 else)) for an ``ee_target`` [p, rpy,
     v, w] in W or (``in_base``) in m. Compiled, the parts stay inside the kernel: nothing
     else is boxed into Python objects at each step."""
     p_d, R_d, v_d, w_d = target_in_world(R_Hm, p_Hm, target, fuselage_state, in_base)
-    terms = impedance_law(R_Hm, p_Hm, R_PF, p_PF, axis, R_MC, p_MC, link_mass, link_com, tool_mass, tool_com, R_7E,
-                          p_7E, parameters, fuselage_state, arm_state, p_d, R_d, v_d, w_d, yaw_home)
+    terms = impedance_law(
+        R_Hm,
+        p_Hm,
+        R_PF,
+        p_PF,
+        axis,
+        R_MC,
+        p_MC,
+        link_mass,
+        link_com,
+        tool_mass,
+        tool_com,
+        R_7E,
+        p_7E,
+        parameters,
+        fuselage_state,
+        arm_state,
+        p_d,
+        R_d,
+        v_d,
+        w_d,
+        yaw_home,
+    )
     return terms[0], terms[14]
 
 
@@ -538,9 +679,25 @@ def warm_up(chain: "ChainModel", parameters) -> None:
         COMPILED["impedance_torque"](*arrays, parameters, s, arm, target, in_base, 0.0)
 
 
-_KERNEL_FUNCTIONS = ("_matmul", "_matvec", "_matTvec", "_cross", "_dot", "_axis_rotation", "_rotation_rpy",
-                     "_solve_spd", "damped_pinv", "chain_kinematics", "point_jacobian", "gravity_compensation",
-                     "orientation_error", "impedance_law", "chain_points", "target_in_world", "impedance_torque")
+_KERNEL_FUNCTIONS = (
+    "_matmul",
+    "_matvec",
+    "_matTvec",
+    "_cross",
+    "_dot",
+    "_axis_rotation",
+    "_rotation_rpy",
+    "_solve_spd",
+    "damped_pinv",
+    "chain_kinematics",
+    "point_jacobian",
+    "gravity_compensation",
+    "orientation_error",
+    "impedance_law",
+    "chain_points",
+    "target_in_world",
+    "impedance_torque",
+)
 
 
 def _compile() -> dict | None:

@@ -95,8 +95,9 @@ class NominalModel:
         ``plane_normal_H``, both in H; horizontal distance to the yaw axis through Ho), m,
         of the arm's CoG at the set state (``fuselage_state`` as set)."""
         r = self.arm_cog_W()
-        distance, _ = distance_to_plane(r, rotation_WH(fuselage_state[0:3]), fuselage_state[3:6], plane_normal_H,
-                                        plane_point_H)
+        distance, _ = distance_to_plane(
+            r, rotation_WH(fuselage_state[0:3]), fuselage_state[3:6], plane_normal_H, plane_point_H
+        )
         return distance, horizontal_offset_from_axis(r, fuselage_state[3:6])[1]
 
     def arm_gravity_compensation(self) -> np.ndarray:

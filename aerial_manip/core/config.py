@@ -10,7 +10,6 @@ stay. Unknown keys, wrong types and unphysical values raise ``ConfigError``
 naming the field (``airframe.payload.mass_kg: ...``).
 """
 
-
 import copy
 import dataclasses
 import math
@@ -91,8 +90,15 @@ def check_instance(path: str, value, cls: type) -> None:
         fail(path, f"must be a {cls.__name__}, got {value!r}")
 
 
-def check_sequence(path: str, values, *, item=is_finite_number, items: str = "finite numbers",
-                   length: int | None = None, distinct: bool = False) -> tuple:
+def check_sequence(
+    path: str,
+    values,
+    *,
+    item=is_finite_number,
+    items: str = "finite numbers",
+    length: int | None = None,
+    distinct: bool = False,
+) -> tuple:
     """A list, tuple or 1-D array (not a string) of ``length`` entries (None: at least one),
     each satisfying ``item(entry)`` (described by ``items``, e.g. "finite numbers > 0"),
     no two equal with ``distinct``. Returns the entries as a tuple."""
@@ -138,12 +144,16 @@ def check_positive(path: str, value: float, *, allow_zero: bool = False) -> None
         fail(path, f"must be finite and {bound}, got {value}")
 
 
-def check_range(path: str, value: float, low: float, high: float, *, why: str = "",
-                low_open: bool = False, high_open: bool = False) -> None:
+def check_range(
+    path: str, value: float, low: float, high: float, *, why: str = "", low_open: bool = False, high_open: bool = False
+) -> None:
     """A finite number in [low, high] (an end excluded with ``low_open``/``high_open``);
     the message gives the interval and ``why`` (the bound's physical reason)."""
-    inside = _is_real(value) and math.isfinite(value) and (
-        (low < value if low_open else low <= value) and (value < high if high_open else value <= high))
+    inside = (
+        _is_real(value)
+        and math.isfinite(value)
+        and ((low < value if low_open else low <= value) and (value < high if high_open else value <= high))
+    )
     if not inside:
         interval = f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
         fail(path, f"must be in {interval}{f' ({why})' if why else ''}, got {value!r}")
@@ -185,14 +195,27 @@ SENSOR_CLASS_LIMITS = {
     # gyros drift up to ±5 °/s at turn-on and their accelerometers ±80 mg. Vibration at
     # the IMU: 2 g (an unisolated mount on a two-blade rotor's airframe; beyond it MEMS
     # gyros and accelerometers rectify and clip) and 0.5 rad/s (29 °/s).
-    "imu": dict(latency_s=1.0, angle_noise_std_rad=0.1, angle_gm_std_rad=0.1, gyro_noise_std_rad_s=0.1,
-                gyro_bias_rad_s=0.1, gyro_bias_std_rad_s=0.1, accel_noise_std_m_s2=1.0, accel_bias_m_s2=1.0,
-                accel_bias_std_m_s2=1.0, vibration_accel_1rev_m_s2=19.6, vibration_accel_2rev_m_s2=19.6,
-                vibration_gyro_1rev_rad_s=0.5, vibration_gyro_2rev_rad_s=0.5),
+    "imu": dict(
+        latency_s=1.0,
+        angle_noise_std_rad=0.1,
+        angle_gm_std_rad=0.1,
+        gyro_noise_std_rad_s=0.1,
+        gyro_bias_rad_s=0.1,
+        gyro_bias_std_rad_s=0.1,
+        accel_noise_std_m_s2=1.0,
+        accel_bias_m_s2=1.0,
+        accel_bias_std_m_s2=1.0,
+        vibration_accel_1rev_m_s2=19.6,
+        vibration_accel_2rev_m_s2=19.6,
+        vibration_gyro_1rev_rad_s=0.5,
+        vibration_gyro_2rev_rad_s=0.5,
+    ),
     # GPS: a standalone (non-RTK) receiver, 2-5 m and 0.1-0.2 m/s (1σ).
     "gps": dict(latency_s=1.0, position_noise_std_m=10.0, position_gm_std_m=10.0, velocity_noise_std_m_s=1.0),
     # F/T (ATI Delta class): noise and bias within the 330 N / 30 N m sensing range.
-    "ft": dict(latency_s=1.0, force_noise_std_N=330.0, torque_noise_std_N_m=30.0, force_bias_N=330.0, torque_bias_N_m=30.0),
+    "ft": dict(
+        latency_s=1.0, force_noise_std_N=330.0, torque_noise_std_N_m=30.0, force_bias_N=330.0, torque_bias_N_m=30.0
+    ),
     # LWR joint sensors: 0.01 rad is 1 cm at 1 m reach, 200x the arm's repeatability; the
     # torque noise at most the wrist joints' 38 N m rating.
     "joints": dict(latency_s=1.0, position_noise_std_rad=0.01, velocity_noise_std_rad_s=0.5, torque_noise_std_N_m=38.0),
@@ -200,10 +223,20 @@ SENSOR_CLASS_LIMITS = {
     "vision": dict(latency_s=1.0, position_noise_std_m=1.0, orientation_noise_std_rad=0.1),
     # The estimators' initial uncertainties and random walks: the GPS class's 10 m, 10 m/s,
     # any attitude (π rad); walks of 1 unit/√s are 100x the sensors' own.
-    "estimator": dict(initial_position_std_m=10.0, initial_velocity_std_m_s=10.0, initial_attitude_std_rad=math.pi,
-                      gyro_bias_walk_rad_s_sqrt_s=1.0, accel_bias_walk_m_s2_sqrt_s=1.0, process_noise_scale=100.0),
-    "tracker": dict(target_walk_m_sqrt_s=1.0, velocity_error_walk_m_s_sqrt_s=1.0,
-                    initial_velocity_error_std_m_s=10.0, initial_std_m=10.0),
+    "estimator": dict(
+        initial_position_std_m=10.0,
+        initial_velocity_std_m_s=10.0,
+        initial_attitude_std_rad=math.pi,
+        gyro_bias_walk_rad_s_sqrt_s=1.0,
+        accel_bias_walk_m_s2_sqrt_s=1.0,
+        process_noise_scale=100.0,
+    ),
+    "tracker": dict(
+        target_walk_m_sqrt_s=1.0,
+        velocity_error_walk_m_s_sqrt_s=1.0,
+        initial_velocity_error_std_m_s=10.0,
+        initial_std_m=10.0,
+    ),
 }
 
 
@@ -311,8 +344,9 @@ class RigidPayload:
     def validate(self, path: str) -> None:
         """Raises ConfigError naming the first bad field (under ``path``) and its allowed range."""
         check_positive(f"{path}.mass_kg", self.mass_kg, allow_zero=True)
-        check_finite_vector(f"{path}.p_com_m", self.p_com_m, 3, bound=MAX_BODY_OFFSET_M,
-                            why="m; on the airframe or in the gripper")
+        check_finite_vector(
+            f"{path}.p_com_m", self.p_com_m, 3, bound=MAX_BODY_OFFSET_M, why="m; on the airframe or in the gripper"
+        )
         check_rotational_inertia(f"{path}.inertia_kg_m2", self.inertia_kg_m2)
 
 
@@ -334,8 +368,13 @@ class AirframeConfig:
         if self.name not in AIRFRAMES:
             fail(f"{path}.name", f"unknown airframe {self.name!r}; allowed: {', '.join(AIRFRAMES)}")
         self.payload.validate(f"{path}.payload")
-        check_at_most(f"{path}.payload.mass_kg", self.payload.mass_kg, MAX_FUSELAGE_PAYLOAD_KG, allow_zero=True,
-                      why="kg; the main-tail rotor's spare lift at its stall-limited thrust")
+        check_at_most(
+            f"{path}.payload.mass_kg",
+            self.payload.mass_kg,
+            MAX_FUSELAGE_PAYLOAD_KG,
+            allow_zero=True,
+            why="kg; the main-tail rotor's spare lift at its stall-limited thrust",
+        )
 
 
 # The LWR 4+'s rated payload at the flange, tool included, kg (KUKA LBR 4+ specification;
@@ -362,16 +401,24 @@ class ArmConfig:
     def validate(self, path: str = "arm") -> None:
         """Raises ConfigError naming the first bad field (under ``path``) and its allowed range."""
         if self.q0_rad is not None:
-            check_finite_vector(f"{path}.q0_rad", self.q0_rad, 7, bound=math.pi,
-                                why="no LWR joint turns past ±170°; plant.py checks each joint's limits")
+            check_finite_vector(
+                f"{path}.q0_rad",
+                self.q0_rad,
+                7,
+                bound=math.pi,
+                why="no LWR joint turns past ±170°; plant.py checks each joint's limits",
+            )
         self.payload.validate(f"{path}.payload")
         if self.payload.mass_kg > 0 and not self.gripper:
             fail(f"{path}.payload", "a payload needs the gripper (arm.gripper: true)")
         allowed = LWR_RATED_PAYLOAD_KG - GRIPPER_MASS_KG
         if self.payload.mass_kg > allowed:
-            fail(f"{path}.payload.mass_kg", f"{self.payload.mass_kg:g} kg exceeds the LWR's rated payload: "
-                 f"{LWR_RATED_PAYLOAD_KG:g} kg at the flange, of which the gripper takes {GRIPPER_MASS_KG:g} kg, "
-                 f"so at most {allowed:g} kg")
+            fail(
+                f"{path}.payload.mass_kg",
+                f"{self.payload.mass_kg:g} kg exceeds the LWR's rated payload: "
+                f"{LWR_RATED_PAYLOAD_KG:g} kg at the flange, of which the gripper takes {GRIPPER_MASS_KG:g} kg, "
+                f"so at most {allowed:g} kg",
+            )
 
 
 # The standard arm pose per airframe, q1..q7 in rad: both in the helicopter's symmetry
@@ -422,16 +469,29 @@ class SceneConfig:
 
     def validate(self, path: str = "scene") -> None:
         """Raises ConfigError naming the first bad field (under ``path``) and its allowed range."""
-        check_finite_vector(f"{path}.p_WFixing_m", self.p_WFixing_m, 3, bound=MAX_SCENE_DISTANCE_M,
-                            why="m; inside the safe envelope (safety.Envelope)")
-        for name in ("breakaway_force_N", "release_length_m", "insertion_depth_m", "jam_stiffness_N_m",
-                     "slip_rate_1_s", "grasp_stiffness_N_m"):
+        check_finite_vector(
+            f"{path}.p_WFixing_m",
+            self.p_WFixing_m,
+            3,
+            bound=MAX_SCENE_DISTANCE_M,
+            why="m; inside the safe envelope (safety.Envelope)",
+        )
+        for name in (
+            "breakaway_force_N",
+            "release_length_m",
+            "insertion_depth_m",
+            "jam_stiffness_N_m",
+            "slip_rate_1_s",
+            "grasp_stiffness_N_m",
+        ):
             check_positive(f"{path}.{name}", getattr(self, name))
         for name in ("sliding_friction_N", "jam_damping_N_s_m", "grasp_damping_N_s_m"):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
         if self.sliding_friction_N > self.breakaway_force_N:
-            fail(f"{path}.sliding_friction_N",
-                  f"must not exceed breakaway_force_N ({self.breakaway_force_N} N), got {self.sliding_friction_N}")
+            fail(
+                f"{path}.sliding_friction_N",
+                f"must not exceed breakaway_force_N ({self.breakaway_force_N} N), got {self.sliding_friction_N}",
+            )
 
 
 ROTOR_MODELS = ("lumped", "flapping")
@@ -470,7 +530,7 @@ class RotorBlades:
     @property
     def blade_flap_inertia_kg_m2(self) -> float:
         """I_b = m_b R²/3, one blade about the hub centre, kg m²."""
-        return self.blade_mass_kg * self.radius_m ** 2 / 3.0
+        return self.blade_mass_kg * self.radius_m**2 / 3.0
 
     @property
     def spin_inertia_kg_m2(self) -> float:
@@ -484,8 +544,13 @@ class RotorBlades:
 
     def lock_number(self, air_density_kg_m3: float) -> float:
         """γ = ρ a c R⁴ / I_b (aerodynamic over inertial flap moments), 1."""
-        return (air_density_kg_m3 * self.lift_curve_slope_1_rad * self.chord_m * self.radius_m ** 4
-                / self.blade_flap_inertia_kg_m2)
+        return (
+            air_density_kg_m3
+            * self.lift_curve_slope_1_rad
+            * self.chord_m
+            * self.radius_m**4
+            / self.blade_flap_inertia_kg_m2
+        )
 
     def flapping_time_constant_s(self, air_density_kg_m3: float) -> float:
         """τ_f = 16/(γ Ω): the tip-path plane's lag behind cyclic and shaft motion, s."""
@@ -494,7 +559,7 @@ class RotorBlades:
     @property
     def flap_frequency_ratio_squared(self) -> float:
         """λ_β² = 1 + K_β/(I_b Ω²), the rotating flap frequency over Ω, squared, 1."""
-        return 1.0 + self.flap_stiffness_N_m_rad / (self.blade_flap_inertia_kg_m2 * self.speed_rad_s ** 2)
+        return 1.0 + self.flap_stiffness_N_m_rad / (self.blade_flap_inertia_kg_m2 * self.speed_rad_s**2)
 
     def stiffness_number(self, air_density_kg_m3: float) -> float:
         """S_β = 8 (λ_β² − 1)/γ (Padfield): hub spring over aerodynamic flap moments, 1."""
@@ -508,8 +573,14 @@ class RotorBlades:
     def max_thrust_N(self, air_density_kg_m3: float, max_blade_loading: float) -> float:
         """T_max = (C_T/σ)_max σ ρ π R² (ΩR)²: the thrust at which the blades reach their
         stall blade loading at this tip speed, N (models/README.md §7.5)."""
-        return (max_blade_loading * self.solidity * air_density_kg_m3 * math.pi * self.radius_m ** 2
-                * (self.speed_rad_s * self.radius_m) ** 2)
+        return (
+            max_blade_loading
+            * self.solidity
+            * air_density_kg_m3
+            * math.pi
+            * self.radius_m**2
+            * (self.speed_rad_s * self.radius_m) ** 2
+        )
 
     def max_hub_moment_N_m(self, max_flap_angle_rad: float) -> float:
         """K_hub β_max: the flap springs' hub moment with the disc tilted to its stop, N m."""
@@ -522,14 +593,28 @@ class RotorBlades:
 # 1000 rpm; K_β for a flap frequency ratio λ_β² ≈ 1.10 (a stiff hingeless hub); profile
 # drag δ = 0.010 (NACA 0012 class at Re ≈ 1e6 with the mean hover incidence); untwisted.
 ROTOR_BLADES = {
-    "main_tail": RotorBlades(blade_count=2, blade_mass_kg=3.0, radius_m=1.6, chord_m=0.13,
-                             lift_curve_slope_1_rad=5.7, speed_rad_s=104.7,
-                             flap_stiffness_N_m_rad=2800.0, profile_drag_coefficient=0.010,
-                             twist_rad=0.0),
-    "flettner": RotorBlades(blade_count=2, blade_mass_kg=2.25, radius_m=1.45, chord_m=0.10,
-                            lift_curve_slope_1_rad=5.7, speed_rad_s=104.7,
-                            flap_stiffness_N_m_rad=1730.0, profile_drag_coefficient=0.010,
-                            twist_rad=0.0),
+    "main_tail": RotorBlades(
+        blade_count=2,
+        blade_mass_kg=3.0,
+        radius_m=1.6,
+        chord_m=0.13,
+        lift_curve_slope_1_rad=5.7,
+        speed_rad_s=104.7,
+        flap_stiffness_N_m_rad=2800.0,
+        profile_drag_coefficient=0.010,
+        twist_rad=0.0,
+    ),
+    "flettner": RotorBlades(
+        blade_count=2,
+        blade_mass_kg=2.25,
+        radius_m=1.45,
+        chord_m=0.10,
+        lift_curve_slope_1_rad=5.7,
+        speed_rad_s=104.7,
+        flap_stiffness_N_m_rad=1730.0,
+        profile_drag_coefficient=0.010,
+        twist_rad=0.0,
+    ),
 }
 
 
@@ -556,8 +641,14 @@ class RotorDrive:
         if self.tail_rotor_blade_count == 0:
             return 0.0
         solidity = self.tail_rotor_blade_count * self.tail_rotor_chord_m / (math.pi * self.tail_rotor_radius_m)
-        return (max_blade_loading * solidity * air_density_kg_m3 * math.pi * self.tail_rotor_radius_m ** 2
-                * (self.tail_rotor_speed_rad_s * self.tail_rotor_radius_m) ** 2)
+        return (
+            max_blade_loading
+            * solidity
+            * air_density_kg_m3
+            * math.pi
+            * self.tail_rotor_radius_m**2
+            * (self.tail_rotor_speed_rad_s * self.tail_rotor_radius_m) ** 2
+        )
 
 
 # The drive of each airframe (models/README.md §7.5). Installed power: the Yamaha RMAX's
@@ -569,9 +660,14 @@ class RotorDrive:
 # speed (598 rad/s), a chord (0.045 m) that puts its hover anti-torque thrust at the main
 # rotor's hover blade loading (0.082).
 ROTOR_DRIVES = {
-    "main_tail": RotorDrive(installed_power_W=22000.0, lift_rotor_power_fraction=0.85,
-                            tail_rotor_blade_count=2, tail_rotor_radius_m=0.28, tail_rotor_chord_m=0.045,
-                            tail_rotor_speed_rad_s=598.0),
+    "main_tail": RotorDrive(
+        installed_power_W=22000.0,
+        lift_rotor_power_fraction=0.85,
+        tail_rotor_blade_count=2,
+        tail_rotor_radius_m=0.28,
+        tail_rotor_chord_m=0.045,
+        tail_rotor_speed_rad_s=598.0,
+    ),
     "flettner": RotorDrive(installed_power_W=22000.0, lift_rotor_power_fraction=0.95),
 }
 # The largest installed power a scenario may set, W: 5× the airframes' 22 kW; far beyond
@@ -646,13 +742,20 @@ class RotorConfig:
         blade mass (m_b = 3 I_r/(N R²)), radius, speed and flap stiffness replace theirs."""
         base = ROTOR_BLADES[airframe]
         radius = self.radius_m if self.radius_m is not None else base.radius_m
-        mass = (3.0 * self.spin_inertia_kg_m2 / (base.blade_count * radius ** 2)
-                if self.spin_inertia_kg_m2 is not None else base.blade_mass_kg)
+        mass = (
+            3.0 * self.spin_inertia_kg_m2 / (base.blade_count * radius**2)
+            if self.spin_inertia_kg_m2 is not None
+            else base.blade_mass_kg
+        )
         return dataclasses.replace(
-            base, blade_mass_kg=mass, radius_m=radius,
+            base,
+            blade_mass_kg=mass,
+            radius_m=radius,
             speed_rad_s=self.speed_rad_s if self.speed_rad_s is not None else base.speed_rad_s,
-            flap_stiffness_N_m_rad=(self.flap_stiffness_N_m_rad if self.flap_stiffness_N_m_rad is not None
-                                    else base.flap_stiffness_N_m_rad))
+            flap_stiffness_N_m_rad=(
+                self.flap_stiffness_N_m_rad if self.flap_stiffness_N_m_rad is not None else base.flap_stiffness_N_m_rad
+            ),
+        )
 
     def drive(self, airframe: str) -> RotorDrive:
         """The airframe's drive (ROTOR_DRIVES) with the installed power set here."""
@@ -665,57 +768,93 @@ class RotorConfig:
         """A copy with every empty field filled with the airframe's value."""
         blades = self.blades(airframe)
         return dataclasses.replace(
-            self, spin_inertia_kg_m2=blades.spin_inertia_kg_m2, speed_rad_s=blades.speed_rad_s,
-            radius_m=blades.radius_m, flap_stiffness_N_m_rad=blades.flap_stiffness_N_m_rad,
-            installed_power_W=self.drive(airframe).installed_power_W)
+            self,
+            spin_inertia_kg_m2=blades.spin_inertia_kg_m2,
+            speed_rad_s=blades.speed_rad_s,
+            radius_m=blades.radius_m,
+            flap_stiffness_N_m_rad=blades.flap_stiffness_N_m_rad,
+            installed_power_W=self.drive(airframe).installed_power_W,
+        )
 
     def validate(self, path: str = "rotor") -> None:
         """Raises ConfigError naming the first bad field (under ``path``) and its allowed range."""
         if self.model not in ROTOR_MODELS:
             fail(f"{path}.model", f"unknown rotor model {self.model!r}; allowed: {', '.join(ROTOR_MODELS)}")
         for name in ("torque_bandwidth_hz", "lift_bandwidth_hz", "yaw_bandwidth_hz"):
-            check_at_most(f"{path}.{name}", getattr(self, name), MAX_ROTOR_BANDWIDTH_HZ,
-                          why="Hz; 1/(2π·1 ms): a lag faster than the step is not resolved")
-        check_at_most(f"{path}.air_density_kg_m3", self.air_density_kg_m3, MAX_AIR_DENSITY_KG_M3,
-                      why="kg/m^3; the densest air at sea level, −50 °C")
+            check_at_most(
+                f"{path}.{name}",
+                getattr(self, name),
+                MAX_ROTOR_BANDWIDTH_HZ,
+                why="Hz; 1/(2π·1 ms): a lag faster than the step is not resolved",
+            )
+        check_at_most(
+            f"{path}.air_density_kg_m3",
+            self.air_density_kg_m3,
+            MAX_AIR_DENSITY_KG_M3,
+            why="kg/m^3; the densest air at sea level, −50 °C",
+        )
         for name in ("spin_inertia_kg_m2", "speed_rad_s", "radius_m"):
             if getattr(self, name) is not None:
                 check_positive(f"{path}.{name}", getattr(self, name))
         if self.radius_m is not None:
-            check_at_most(f"{path}.radius_m", self.radius_m, MAX_ROTOR_RADIUS_M,
-                          why="m; the rotor of a 120 kg helicopter (the airframes' 1.45-1.6 m)")
+            check_at_most(
+                f"{path}.radius_m",
+                self.radius_m,
+                MAX_ROTOR_RADIUS_M,
+                why="m; the rotor of a 120 kg helicopter (the airframes' 1.45-1.6 m)",
+            )
         for airframe in AIRFRAMES:
             blades = self.blades(airframe)
             if blades.blade_count * blades.blade_mass_kg > FUSELAGE_BODY_MASS_KG:
-                fail(f"{path}.spin_inertia_kg_m2", f"{self.spin_inertia_kg_m2:g} kg m^2 means "
-                     f"{blades.blade_count * blades.blade_mass_kg:.4g} kg of blades on the {airframe}, more than the "
-                     f"{FUSELAGE_BODY_MASS_KG:g} kg fuselage body that carries them")
+                fail(
+                    f"{path}.spin_inertia_kg_m2",
+                    f"{self.spin_inertia_kg_m2:g} kg m^2 means "
+                    f"{blades.blade_count * blades.blade_mass_kg:.4g} kg of blades on the {airframe}, more than the "
+                    f"{FUSELAGE_BODY_MASS_KG:g} kg fuselage body that carries them",
+                )
             tip = blades.speed_rad_s * blades.radius_m
             if tip > MAX_TIP_MACH * SPEED_OF_SOUND_M_S:
                 name = "speed_rad_s" if self.speed_rad_s is not None else "radius_m"
-                fail(f"{path}.{name}", f"the tip speed Ω R = {tip:.4g} m/s on the {airframe} exceeds "
-                     f"{MAX_TIP_MACH:g} of the speed of sound ({MAX_TIP_MACH * SPEED_OF_SOUND_M_S:.4g} m/s: "
-                     "compressibility, which the blade model does not have)")
+                fail(
+                    f"{path}.{name}",
+                    f"the tip speed Ω R = {tip:.4g} m/s on the {airframe} exceeds "
+                    f"{MAX_TIP_MACH:g} of the speed of sound ({MAX_TIP_MACH * SPEED_OF_SOUND_M_S:.4g} m/s: "
+                    "compressibility, which the blade model does not have)",
+                )
         if self.flap_stiffness_N_m_rad is not None:
             check_positive(f"{path}.flap_stiffness_N_m_rad", self.flap_stiffness_N_m_rad, allow_zero=True)
         if self.spin_direction not in (1, -1):
             fail(f"{path}.spin_direction", f"must be 1 or -1, got {self.spin_direction}")
         if not 0.0 < self.figure_of_merit <= 1.0:
             fail(f"{path}.figure_of_merit", f"must be in (0, 1], got {self.figure_of_merit}")
-        check_at_most(f"{path}.rotational_damping_N_m_s", self.rotational_damping_N_m_s,
-                      MAX_ROTATIONAL_DAMPING_N_M_S, allow_zero=True,
-                      why="N m s/rad; the fuselages' smallest principal inertia over the 1 ms plant step")
-        check_at_most(f"{path}.translational_damping_N_s_m", self.translational_damping_N_s_m,
-                      MAX_TRANSLATIONAL_DAMPING_N_S_M, allow_zero=True,
-                      why="N s/m; the 120 kg take-off mass over the 1 ms plant step")
+        check_at_most(
+            f"{path}.rotational_damping_N_m_s",
+            self.rotational_damping_N_m_s,
+            MAX_ROTATIONAL_DAMPING_N_M_S,
+            allow_zero=True,
+            why="N m s/rad; the fuselages' smallest principal inertia over the 1 ms plant step",
+        )
+        check_at_most(
+            f"{path}.translational_damping_N_s_m",
+            self.translational_damping_N_s_m,
+            MAX_TRANSLATIONAL_DAMPING_N_S_M,
+            allow_zero=True,
+            why="N s/m; the 120 kg take-off mass over the 1 ms plant step",
+        )
         if not 0.0 < self.max_blade_loading <= 0.2:
-            fail(f"{path}.max_blade_loading", f"must be a blade loading C_T/sigma in (0, 0.2], got "
-                 f"{self.max_blade_loading}")
+            fail(
+                f"{path}.max_blade_loading",
+                f"must be a blade loading C_T/sigma in (0, 0.2], got {self.max_blade_loading}",
+            )
         if not 0.0 < self.max_flap_angle_rad <= 0.5:
             fail(f"{path}.max_flap_angle_rad", f"must be in (0, 0.5] rad, got {self.max_flap_angle_rad}")
         if self.installed_power_W is not None:
-            check_at_most(f"{path}.installed_power_W", self.installed_power_W, MAX_INSTALLED_POWER_W,
-                          why="W; 5x the airframes' 22 kW, far past the power at which the blades stall")
+            check_at_most(
+                f"{path}.installed_power_W",
+                self.installed_power_W,
+                MAX_INSTALLED_POWER_W,
+                why="W; 5x the airframes' 22 kW, far past the power at which the blades stall",
+            )
 
 
 @dataclass
@@ -768,31 +907,44 @@ class HelicopterControlConfig:
         why = f"a loop faster than the {fastest:g} Hz of the fastest control cycle aboard"
         for name in ("k_v_1_s", "k_q_1_s", "k_u_1_s", "k_yaw_1_s", "k_yaw_rate_1_s"):
             check_at_most(f"{path}.{name}", getattr(self, name), fastest, why=f"1/s; above: {why}")
-        check_at_most(f"{path}.k_p_1_s2", self.k_p_1_s2, fastest ** 2, why=f"1/s^2; above: {why}")
+        check_at_most(f"{path}.k_p_1_s2", self.k_p_1_s2, fastest**2, why=f"1/s^2; above: {why}")
         check_positive(f"{path}.k_i_1_s3", self.k_i_1_s3, allow_zero=True)
         if self.k_i_1_s3 >= self.k_p_1_s2 * self.k_v_1_s:
-            fail(f"{path}.k_i_1_s3", f"{self.k_i_1_s3} makes the position loop unstable: it needs k_i < k_p k_v "
-                 f"= {self.k_p_1_s2 * self.k_v_1_s:g} 1/s³ (Routh, s³ + k_v s² + k_p s + k_i)")
+            fail(
+                f"{path}.k_i_1_s3",
+                f"{self.k_i_1_s3} makes the position loop unstable: it needs k_i < k_p k_v "
+                f"= {self.k_p_1_s2 * self.k_v_1_s:g} 1/s³ (Routh, s³ + k_v s² + k_p s + k_i)",
+            )
         for name in ("integral_error_limit_m", "integral_speed_limit_m_s"):
             check_positive(f"{path}.{name}", getattr(self, name))
-        check_at_most(f"{path}.integral_limit_m_s2", self.integral_limit_m_s2, STANDARD_GRAVITY_M_S2,
-                      why="m/s^2; g0: the integral stands for a model mass error, at most the whole weight")
+        check_at_most(
+            f"{path}.integral_limit_m_s2",
+            self.integral_limit_m_s2,
+            STANDARD_GRAVITY_M_S2,
+            why="m/s^2; g0: the integral stands for a model mass error, at most the whole weight",
+        )
         if self.decoupling not in DECOUPLINGS:
-            fail(f"{path}.decoupling",
-                  f"unknown decoupling {self.decoupling!r}; allowed: {', '.join(DECOUPLINGS)}")
+            fail(f"{path}.decoupling", f"unknown decoupling {self.decoupling!r}; allowed: {', '.join(DECOUPLINGS)}")
         if self.decoupling == "D_tilde" and self.compensator:
             # D̃ already holds the arm's reaction (the whole system's inverse dynamics); C
             # would subtract the arm's torque a second time.
-            fail(f"{path}.compensator", "cannot be combined with decoupling D_tilde: D̃ is the whole "
-                 "system's inverse dynamics and already counts the arm's torque that C would subtract again; "
-                 "use decoupling D with the compensator, or D_tilde without it")
+            fail(
+                f"{path}.compensator",
+                "cannot be combined with decoupling D_tilde: D̃ is the whole "
+                "system's inverse dynamics and already counts the arm's torque that C would subtract again; "
+                "use decoupling D with the compensator, or D_tilde without it",
+            )
         if self.decoupling_rotor_model not in DECOUPLING_ROTOR_MODELS:
-            fail(f"{path}.decoupling_rotor_model",
-                 f"unknown rotor model {self.decoupling_rotor_model!r}; allowed: "
-                 f"{', '.join(DECOUPLING_ROTOR_MODELS)}")
+            fail(
+                f"{path}.decoupling_rotor_model",
+                f"unknown rotor model {self.decoupling_rotor_model!r}; allowed: {', '.join(DECOUPLING_ROTOR_MODELS)}",
+            )
         if self.decoupling == "none" and self.decoupling_rotor_model != "same":
-            fail(f"{path}.decoupling_rotor_model", f"{self.decoupling_rotor_model!r} chooses the rotor that "
-                 "block D or D̃ inverts; decoupling \"none\" has no such block")
+            fail(
+                f"{path}.decoupling_rotor_model",
+                f"{self.decoupling_rotor_model!r} chooses the rotor that "
+                'block D or D̃ inverts; decoupling "none" has no such block',
+            )
 
 
 @dataclass
@@ -810,8 +962,7 @@ class ControllerRates:
     attitude_hz: float = 100.0
     position_hz: float = 50.0
 
-    def validate(self, path: str = "controller_rates", *, min_hz: float = 0.0,
-                 max_hz: float = math.inf) -> None:
+    def validate(self, path: str = "controller_rates", *, min_hz: float = 0.0, max_hz: float = math.inf) -> None:
         """Every rate finite, > 0 and within [min_hz, max_hz] (a mission: its supervisor's
         rate and its simulation step's, MissionScenario.validate)."""
         for name in ("arm_hz", "yaw_hz", "attitude_hz", "position_hz"):
@@ -819,11 +970,17 @@ class ControllerRates:
             check_positive(f"{path}.{name}", value)
             # A relative 1e-9 keeps 1/0.001 s and 1000 Hz equal.
             if value > max_hz * (1 + 1e-9):
-                fail(f"{path}.{name}", f"{value:g} Hz is faster than the simulation step ({max_hz:g} Hz): "
-                     "the plant would never see the extra samples")
+                fail(
+                    f"{path}.{name}",
+                    f"{value:g} Hz is faster than the simulation step ({max_hz:g} Hz): "
+                    "the plant would never see the extra samples",
+                )
             if value < min_hz * (1 - 1e-9):
-                fail(f"{path}.{name}", f"{value:g} Hz is slower than the supervisor ({min_hz:g} Hz): "
-                     "the loop would skip the supervisor's commands")
+                fail(
+                    f"{path}.{name}",
+                    f"{value:g} Hz is slower than the supervisor ({min_hz:g} Hz): "
+                    "the loop would skip the supervisor's commands",
+                )
 
 
 @dataclass
@@ -833,10 +990,8 @@ class ArmHoldConfig:
     # Joint stiffness, N m/rad, and damping, N m s/rad, per joint 1..7; > 0, no upper
     # bound: the torque is clipped to the effort limits, and a gain the 1 kHz loop cannot
     # hold diverges, which the run reports.
-    stiffness_N_m_rad: list[float] = field(
-        default_factory=lambda: [800.0, 800.0, 500.0, 500.0, 200.0, 100.0, 100.0])
-    damping_N_m_s_rad: list[float] = field(
-        default_factory=lambda: [80.0, 80.0, 40.0, 40.0, 10.0, 5.0, 5.0])
+    stiffness_N_m_rad: list[float] = field(default_factory=lambda: [800.0, 800.0, 500.0, 500.0, 200.0, 100.0, 100.0])
+    damping_N_m_s_rad: list[float] = field(default_factory=lambda: [80.0, 80.0, 40.0, 40.0, 10.0, 5.0, 5.0])
 
     def validate(self, path: str = "arm_hold") -> None:
         """Raises ConfigError naming the first bad field (under ``path``) and its allowed range."""
@@ -897,13 +1052,11 @@ class ImpedanceConfig:
     # > 0, no upper bound: the commanded torque is clipped to the joints' effort limits
     # (torque_limit_fraction), and a stiffness the 1 kHz loop cannot hold diverges, which
     # the run reports (studies use stiffer gains to saturate the joints on purpose).
-    stiffness_diag: list[float] = field(
-        default_factory=lambda: [800.0, 800.0, 800.0, 60.0, 60.0, 60.0])
+    stiffness_diag: list[float] = field(default_factory=lambda: [800.0, 800.0, 800.0, 60.0, 60.0, 60.0])
     # D_x, diagonal in m: [x, y, z] N s/m, then [rx, ry, rz] N m s/rad. Damping ratio
     # ≈ 0.7 for the default K_x and the LWR's Cartesian inertia at the default pose
     # (translational 1.8–7.4 kg, rotational 0.07–0.32 kg m², rotor inertia included).
-    damping_diag: list[float] = field(
-        default_factory=lambda: [60.0, 60.0, 60.0, 4.0, 4.0, 4.0])
+    damping_diag: list[float] = field(default_factory=lambda: [60.0, 60.0, 60.0, 4.0, 4.0, 4.0])
     # k_cog of f_CoG = -k_cog d - c_cog ḋ at the elbow, N/m (0: no CoG control).
     cog_stiffness_N_m: float = 800.0
     # c_cog, on the CoG's velocity along d relative to the fuselage, N s/m.
@@ -977,36 +1130,59 @@ class ImpedanceConfig:
         if self.target_frame not in TARGET_FRAMES:
             fail(f"{path}.target_frame", f"unknown frame {self.target_frame!r}; allowed: {', '.join(TARGET_FRAMES)}")
         if self.cog_force_point not in COG_FORCE_POINTS:
-            fail(f"{path}.cog_force_point", f"unknown point {self.cog_force_point!r}; "
-                  f"allowed: {', '.join(COG_FORCE_POINTS)}")
+            fail(
+                f"{path}.cog_force_point",
+                f"unknown point {self.cog_force_point!r}; allowed: {', '.join(COG_FORCE_POINTS)}",
+            )
         for name, matrix in (("stiffness_diag", "K_x"), ("damping_diag", "D_x")):
             values = getattr(self, name)
             check_finite_vector(f"{path}.{name}", values, 6)
             for i, value in enumerate(values):
                 if not value > 0.0:
-                    fail(f"{path}.{name}[{i}]",
-                          f"must be > 0 ({matrix} symmetric positive definite), got {value}")
-        for name in ("cog_stiffness_N_m", "cog_damping_N_s_m", "null_space_damping_N_m_s_rad",
-                     "pinv_damping", "torque_lag_s", "joint_limit_stiffness_N_m_rad"):
+                    fail(f"{path}.{name}[{i}]", f"must be > 0 ({matrix} symmetric positive definite), got {value}")
+        for name in (
+            "cog_stiffness_N_m",
+            "cog_damping_N_s_m",
+            "null_space_damping_N_m_s_rad",
+            "pinv_damping",
+            "torque_lag_s",
+            "joint_limit_stiffness_N_m_rad",
+        ):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
-        check_at_most(f"{path}.torque_lag_s", self.torque_lag_s, MAX_TORQUE_LAG_S, allow_zero=True,
-                      why="s; a torque loop 100x slower than the LWR's 1 kHz cycle is no torque-controlled joint")
-        check_at_most(f"{path}.joint_limit_margin_rad", self.joint_limit_margin_rad, LWR_NARROWEST_HALF_RANGE_RAD,
-                      allow_zero=True, why="rad; half the narrowest joint range, ±120°: beyond it the spring acts "
-                                           "on every pose")
+        check_at_most(
+            f"{path}.torque_lag_s",
+            self.torque_lag_s,
+            MAX_TORQUE_LAG_S,
+            allow_zero=True,
+            why="s; a torque loop 100x slower than the LWR's 1 kHz cycle is no torque-controlled joint",
+        )
+        check_at_most(
+            f"{path}.joint_limit_margin_rad",
+            self.joint_limit_margin_rad,
+            LWR_NARROWEST_HALF_RANGE_RAD,
+            allow_zero=True,
+            why="rad; half the narrowest joint range, ±120°: beyond it the spring acts on every pose",
+        )
         check_finite_vector(f"{path}.plane_normal_H", self.plane_normal_H, 3)
         if np.linalg.norm(self.plane_normal_H) == 0.0:
             fail(f"{path}.plane_normal_H", "must not be the zero vector")
-        check_finite_vector(f"{path}.plane_point_H_m", self.plane_point_H_m, 3, bound=MAX_BODY_OFFSET_M,
-                            why="m; P holds the arm's CoG, on the airframe")
+        check_finite_vector(
+            f"{path}.plane_point_H_m",
+            self.plane_point_H_m,
+            3,
+            bound=MAX_BODY_OFFSET_M,
+            why="m; P holds the arm's CoG, on the airframe",
+        )
         if not 0.0 < self.torque_limit_fraction <= 1.0:
-            fail(f"{path}.torque_limit_fraction",
-                  f"must be in (0, 1], got {self.torque_limit_fraction}")
+            fail(f"{path}.torque_limit_fraction", f"must be in (0, 1], got {self.torque_limit_fraction}")
         check_positive(f"{path}.yaw_joint_damping_N_m_s_rad", self.yaw_joint_damping_N_m_s_rad)
-        check_at_most(f"{path}.yaw_rate_limit_rad_s", self.yaw_rate_limit_rad_s, Envelope().max_rate_rad_s,
-                      why="rad/s; the safe envelope's rate, beyond which a run counts as diverged")
-        check_positive(f"{path}.yaw_home_stiffness_N_m_rad", self.yaw_home_stiffness_N_m_rad,
-                        allow_zero=True)
+        check_at_most(
+            f"{path}.yaw_rate_limit_rad_s",
+            self.yaw_rate_limit_rad_s,
+            Envelope().max_rate_rad_s,
+            why="rad/s; the safe envelope's rate, beyond which a run counts as diverged",
+        )
+        check_positive(f"{path}.yaw_home_stiffness_N_m_rad", self.yaw_home_stiffness_N_m_rad, allow_zero=True)
         if not 0.0 < self.yaw_offset_limit_rad <= math.pi:
             fail(f"{path}.yaw_offset_limit_rad", f"must be in (0, pi], got {self.yaw_offset_limit_rad}")
         self.wall.validate(f"{path}.wall")
@@ -1035,15 +1211,20 @@ class DisturbanceConfig:
 
     def validate(self, path: str = "disturbance") -> None:
         """Raises ConfigError naming the first bad field (under ``path``) and its allowed range."""
-        check_range(f"{path}.gust_peak_N", self.gust_peak_N, -MAX_GUST_FORCE_N, MAX_GUST_FORCE_N,
-                    why="N; twice the side force of a severe 45-kt gust on the fuselage")
-        check_range(f"{path}.target_amplitude_m", self.target_amplitude_m, -LWR_REACH_M, LWR_REACH_M,
-                    why="m; the LWR's reach")
+        check_range(
+            f"{path}.gust_peak_N",
+            self.gust_peak_N,
+            -MAX_GUST_FORCE_N,
+            MAX_GUST_FORCE_N,
+            why="N; twice the side force of a severe 45-kt gust on the fuselage",
+        )
+        check_range(
+            f"{path}.target_amplitude_m", self.target_amplitude_m, -LWR_REACH_M, LWR_REACH_M, why="m; the LWR's reach"
+        )
         for name in ("gust_start_s", "target_start_s"):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
         for name in ("gust_duration_s", "target_period_s"):
             check_positive(f"{path}.{name}", getattr(self, name))
-
 
 
 @dataclass
@@ -1069,13 +1250,20 @@ class ArmSwingConfig:
 
     def validate(self, path: str = "arm_swing") -> None:
         """Raises ConfigError naming the first bad field (under ``path``) and its allowed range."""
-        if len(self.joints) == 0 or len(set(self.joints)) != len(self.joints) or not all(
-                isinstance(j, (int, np.integer)) and not isinstance(j, bool) and 1 <= j <= 7 for j in self.joints):
+        if (
+            len(self.joints) == 0
+            or len(set(self.joints)) != len(self.joints)
+            or not all(
+                isinstance(j, (int, np.integer)) and not isinstance(j, bool) and 1 <= j <= 7 for j in self.joints
+            )
+        ):
             fail(f"{path}.joints", f"expected distinct joint numbers in 1..7, got {self.joints}")
-        check_at_most(f"{path}.speed_fraction", self.speed_fraction, 1.0,
-                      why="of the joint's rated speed, which no joint exceeds")
+        check_at_most(
+            f"{path}.speed_fraction", self.speed_fraction, 1.0, why="of the joint's rated speed, which no joint exceeds"
+        )
         check_positive(f"{path}.period_s", self.period_s)
         check_positive(f"{path}.start_s", self.start_s, allow_zero=True)
+
 
 # MIL-F-8785C §3.7.2.3 (fig. 11, low altitude): wind speed at 20 ft, W20, per turbulence
 # intensity, kt; σ_w = 0.1 W20. 1 kt = 0.514444 m/s.
@@ -1108,8 +1296,9 @@ class AirframeAerodynamics:
     # Where the x, y and z drag forces act (centroids of those C_D A), in H, m:
     # [x, y, z] of the x-force, then of the y-force, then of the z-force (9 values), each
     # within ±MAX_CENTRE_OF_PRESSURE_M of Ho: on the airframe.
-    fuselage_centre_of_pressure_H_m: list[float] = field(default_factory=lambda: [
-        0.07, 0.0, -0.06, -0.21, 0.0, 0.0, -0.06, 0.0, -0.05])
+    fuselage_centre_of_pressure_H_m: list[float] = field(
+        default_factory=lambda: [0.07, 0.0, -0.06, -0.21, 0.0, 0.0, -0.06, 0.0, -0.05]
+    )
     # The share of each axis' drag area that lies in the rotor's wake (the components
     # within 0.8 R of a mast, the contracted slipstream below the disc; derivation:
     # aerial_manip/physics/turbulence.py), 1, each in [0, 1]: it sees the downwash besides
@@ -1119,23 +1308,44 @@ class AirframeAerodynamics:
     # Where the wake part's x, y and z drag forces act (its C_D A centroids), in H, m (9
     # values as fuselage_centre_of_pressure_H_m, within ±MAX_CENTRE_OF_PRESSURE_M); the rest
     # of each axis acts where the whole axis' moment is kept.
-    wake_centre_of_pressure_H_m: list[float] = field(default_factory=lambda: [
-        0.07, 0.0, -0.06, 0.04, 0.0, -0.05, 0.04, 0.0, -0.07])
+    wake_centre_of_pressure_H_m: list[float] = field(
+        default_factory=lambda: [0.07, 0.0, -0.06, 0.04, 0.0, -0.05, 0.04, 0.0, -0.07]
+    )
 
     def validate(self, path: str) -> None:
         """Raises ConfigError naming the first bad field (under ``path``) and its allowed range."""
         check_finite_vector(f"{path}.fuselage_drag_area_m2", self.fuselage_drag_area_m2, 3)
         for i, value in enumerate(self.fuselage_drag_area_m2):
-            check_at_most(f"{path}.fuselage_drag_area_m2[{i}]", value, MAX_DRAG_AREA_M2, allow_zero=True,
-                          why="m^2; the main rotor's disc bounds what the airframe presents")
-        check_finite_vector(f"{path}.fuselage_centre_of_pressure_H_m", self.fuselage_centre_of_pressure_H_m, 9,
-                            bound=MAX_CENTRE_OF_PRESSURE_M, why="m from Ho: on the airframe")
+            check_at_most(
+                f"{path}.fuselage_drag_area_m2[{i}]",
+                value,
+                MAX_DRAG_AREA_M2,
+                allow_zero=True,
+                why="m^2; the main rotor's disc bounds what the airframe presents",
+            )
+        check_finite_vector(
+            f"{path}.fuselage_centre_of_pressure_H_m",
+            self.fuselage_centre_of_pressure_H_m,
+            9,
+            bound=MAX_CENTRE_OF_PRESSURE_M,
+            why="m from Ho: on the airframe",
+        )
         check_finite_vector(f"{path}.wake_fraction", self.wake_fraction, 3)
         for i, value in enumerate(self.wake_fraction):
-            check_at_most(f"{path}.wake_fraction[{i}]", value, 1.0, allow_zero=True,
-                          why="of the axis' drag area, the part of it in the rotor's wake")
-        check_finite_vector(f"{path}.wake_centre_of_pressure_H_m", self.wake_centre_of_pressure_H_m, 9,
-                            bound=MAX_CENTRE_OF_PRESSURE_M, why="m from Ho: on the airframe")
+            check_at_most(
+                f"{path}.wake_fraction[{i}]",
+                value,
+                1.0,
+                allow_zero=True,
+                why="of the axis' drag area, the part of it in the rotor's wake",
+            )
+        check_finite_vector(
+            f"{path}.wake_centre_of_pressure_H_m",
+            self.wake_centre_of_pressure_H_m,
+            9,
+            bound=MAX_CENTRE_OF_PRESSURE_M,
+            why="m from Ho: on the airframe",
+        )
 
 
 @dataclass
@@ -1177,11 +1387,14 @@ class TurbulenceConfig:
     record_s: float = 600.0
     # Fuselage drag per airframe.
     main_tail: AirframeAerodynamics = field(default_factory=AirframeAerodynamics)
-    flettner: AirframeAerodynamics = field(default_factory=lambda: AirframeAerodynamics(
-        fuselage_drag_area_m2=[0.55, 1.28, 1.02],
-        fuselage_centre_of_pressure_H_m=[-0.02, 0.0, 0.0, -0.24, 0.0, 0.03, -0.19, 0.0, -0.01],
-        wake_fraction=[0.95, 0.83, 0.86],
-        wake_centre_of_pressure_H_m=[0.06, 0.0, -0.01, 0.03, 0.0, -0.03, 0.01, 0.0, -0.06]))
+    flettner: AirframeAerodynamics = field(
+        default_factory=lambda: AirframeAerodynamics(
+            fuselage_drag_area_m2=[0.55, 1.28, 1.02],
+            fuselage_centre_of_pressure_H_m=[-0.02, 0.0, 0.0, -0.24, 0.0, 0.03, -0.19, 0.0, -0.01],
+            wake_fraction=[0.95, 0.83, 0.86],
+            wake_centre_of_pressure_H_m=[0.06, 0.0, -0.01, 0.03, 0.0, -0.03, 0.01, 0.0, -0.06],
+        )
+    )
 
     def wind_speed_at_20ft_m_s_resolved(self) -> float:
         """W20, m/s: the override when > 0, else the intensity's (MIL-F-8785C)."""
@@ -1193,8 +1406,11 @@ class TurbulenceConfig:
         """The mean wind at ``altitude_m`` from W20, MIL-F-8785C's low-altitude profile
         u(h) = W20 ln(h/z0)/ln(20 ft/z0), z0 = TURBULENCE_ROUGHNESS_FT, m/s."""
         z0 = TURBULENCE_ROUGHNESS_FT
-        return (self.wind_speed_at_20ft_m_s_resolved() * math.log(self.altitude_m / FT_M / z0)
-                / math.log(TURBULENCE_REFERENCE_HEIGHT_FT / z0))
+        return (
+            self.wind_speed_at_20ft_m_s_resolved()
+            * math.log(self.altitude_m / FT_M / z0)
+            / math.log(TURBULENCE_REFERENCE_HEIGHT_FT / z0)
+        )
 
     def mean_wind_W_m_s(self) -> list[float]:
         """The mean wind in W, m/s: ``mean_wind_speed_m_s`` along ``mean_wind_direction_W``."""
@@ -1216,27 +1432,36 @@ class TurbulenceConfig:
     def validate(self, path: str = "turbulence") -> None:
         """Raises ConfigError naming the first bad field (under ``path``) and its allowed range."""
         if self.intensity not in TURBULENCE_W20_KT:
-            fail(f"{path}.intensity", f"unknown intensity {self.intensity!r}; "
-                 f"allowed: {', '.join(TURBULENCE_W20_KT)}")
-        check_at_most(f"{path}.wind_speed_at_20ft_m_s", self.wind_speed_at_20ft_m_s,
-                      TURBULENCE_W20_KT["severe"] * KNOT_M_S, allow_zero=True,
-                      why="m/s; MIL-F-8785C's low-altitude intensities end at severe, 45 kt")
+            fail(f"{path}.intensity", f"unknown intensity {self.intensity!r}; allowed: {', '.join(TURBULENCE_W20_KT)}")
+        check_at_most(
+            f"{path}.wind_speed_at_20ft_m_s",
+            self.wind_speed_at_20ft_m_s,
+            TURBULENCE_W20_KT["severe"] * KNOT_M_S,
+            allow_zero=True,
+            why="m/s; MIL-F-8785C's low-altitude intensities end at severe, 45 kt",
+        )
         low, high = TURBULENCE_ALTITUDE_RANGE_M
         if not (math.isfinite(self.altitude_m) and low <= self.altitude_m <= high):
-            fail(f"{path}.altitude_m", f"must be in [{low}, {high}] m (10-1000 ft, the low-altitude "
-                 f"Dryden model), got {self.altitude_m}")
+            fail(
+                f"{path}.altitude_m",
+                f"must be in [{low}, {high}] m (10-1000 ft, the low-altitude Dryden model), got {self.altitude_m}",
+            )
         check_finite_vector(f"{path}.mean_wind_direction_W", self.mean_wind_direction_W, 3)
         if self.mean_wind_direction_W[2] != 0.0:
-            fail(f"{path}.mean_wind_direction_W",
-                 f"must be horizontal (z = 0), got {list(self.mean_wind_direction_W)}")
+            fail(f"{path}.mean_wind_direction_W", f"must be horizontal (z = 0), got {list(self.mean_wind_direction_W)}")
         if math.hypot(self.mean_wind_direction_W[0], self.mean_wind_direction_W[1]) < 1e-6:
-            fail(f"{path}.mean_wind_direction_W",
-                 f"must be a horizontal direction (|v| > 0), got {list(self.mean_wind_direction_W)}")
+            fail(
+                f"{path}.mean_wind_direction_W",
+                f"must be a horizontal direction (|v| > 0), got {list(self.mean_wind_direction_W)}",
+            )
         speed = self.mean_wind_speed_m_s()
         if speed < TURBULENCE_MIN_MEAN_WIND_M_S:
-            fail(f"{path}.{self.w20_field()}", f"gives a mean wind of {speed:.4g} m/s at {self.altitude_m:g} m "
-                 f"(MIL-F-8785C's profile), which must be >= {TURBULENCE_MIN_MEAN_WIND_M_S} m/s (the frozen "
-                 "turbulence is convected by the mean wind)")
+            fail(
+                f"{path}.{self.w20_field()}",
+                f"gives a mean wind of {speed:.4g} m/s at {self.altitude_m:g} m "
+                f"(MIL-F-8785C's profile), which must be >= {TURBULENCE_MIN_MEAN_WIND_M_S} m/s (the frozen "
+                "turbulence is convected by the mean wind)",
+            )
         check_positive(f"{path}.start_s", self.start_s, allow_zero=True)
         for name in ("ramp_s", "sample_rate_hz", "record_s"):
             check_positive(f"{path}.{name}", getattr(self, name))
@@ -1300,25 +1525,41 @@ class Scenario:
         if self.coupling not in COUPLINGS:
             fail(f"{at}coupling", f"unknown coupling mode {self.coupling!r}; allowed: {', '.join(COUPLINGS)}")
         if self.coupling in YAW_AXIS_COUPLINGS and self.airframe.name not in YAW_JOINT_AIRFRAMES:
-            fail(f"{at}coupling", f"{self.coupling} uses the helicopter's yaw as the arm's 8th joint, which needs "
-                 f"the arm's first axis off the yaw axis ({', '.join(YAW_JOINT_AIRFRAMES)}); on airframe.name "
-                 f"{self.airframe.name!r} joint 1 lies on the yaw axis: use kinematic or full there")
+            fail(
+                f"{at}coupling",
+                f"{self.coupling} uses the helicopter's yaw as the arm's 8th joint, which needs "
+                f"the arm's first axis off the yaw axis ({', '.join(YAW_JOINT_AIRFRAMES)}); on airframe.name "
+                f"{self.airframe.name!r} joint 1 lies on the yaw axis: use kinematic or full there",
+            )
         if self.arm_swing.enabled and self.coupling != "none":
-            fail(f"{at}arm_swing.enabled",
-                 f"the swing drives the joint hold (coupling none), got coupling {self.coupling!r}")
-        check_at_most(f"{at}gravity_m_s2", self.gravity_m_s2, MAX_GRAVITY_M_S2, allow_zero=True,
-                      why="m/s^2; the rotors' stall-limited thrust is 1.58 (main_tail) and 1.77 (flettner) times "
-                          "the take-off weight at g0: at 2 g0 neither hovers")
+            fail(
+                f"{at}arm_swing.enabled",
+                f"the swing drives the joint hold (coupling none), got coupling {self.coupling!r}",
+            )
+        check_at_most(
+            f"{at}gravity_m_s2",
+            self.gravity_m_s2,
+            MAX_GRAVITY_M_S2,
+            allow_zero=True,
+            why="m/s^2; the rotors' stall-limited thrust is 1.58 (main_tail) and 1.77 (flettner) times "
+            "the take-off weight at g0: at 2 g0 neither hovers",
+        )
         limit = self.speed_limit_m_s()
         why = f"m/s; the hover models' airspeed, advance ratio {MAX_ADVANCE_RATIO:g} of this rotor's tip speed"
         wind = self.turbulence.mean_wind_speed_m_s()
         if wind > limit:
-            fail(f"{at}turbulence.{self.turbulence.w20_field()}",
-                 f"gives a mean wind of {wind:.4g} m/s at {self.turbulence.altitude_m:g} m (MIL-F-8785C's profile "
-                 f"from W20 = {self.turbulence.wind_speed_at_20ft_m_s_resolved():.4g} m/s); it must be at most "
-                 f"{limit:.4g} ({why})")
-        check_at_most(f"{at}helicopter_control.integral_speed_limit_m_s",
-                      self.helicopter_control.integral_speed_limit_m_s, limit, why=why)
+            fail(
+                f"{at}turbulence.{self.turbulence.w20_field()}",
+                f"gives a mean wind of {wind:.4g} m/s at {self.turbulence.altitude_m:g} m (MIL-F-8785C's profile "
+                f"from W20 = {self.turbulence.wind_speed_at_20ft_m_s_resolved():.4g} m/s); it must be at most "
+                f"{limit:.4g} ({why})",
+            )
+        check_at_most(
+            f"{at}helicopter_control.integral_speed_limit_m_s",
+            self.helicopter_control.integral_speed_limit_m_s,
+            limit,
+            why=why,
+        )
         return self
 
     def speed_limit_m_s(self) -> float:
@@ -1394,8 +1635,7 @@ def _check_keys(raw, schema, path: str) -> None:
                 _check_keys(item, typing.get_args(hint)[0], f"{where}[{i}]")
         elif typing.get_origin(hint) is list:
             item = typing.get_args(hint)[0]
-            ok = {str: lambda v: isinstance(v, str),
-                  int: is_int}.get(item, _is_number)
+            ok = {str: lambda v: isinstance(v, str), int: is_int}.get(item, _is_number)
             if not isinstance(value, list) or not all(ok(v) for v in value):
                 kind = {str: "strings", int: "integers"}.get(item, "numbers")
                 fail(where, f"expected a list of {kind}{nullable}, got {value!r}")
@@ -1447,8 +1687,7 @@ def parse_yaml(text: str, source: str):
         raise ConfigError(f"{source}: malformed YAML{where}: {problem}") from None
 
 
-def load_scenario(*, filename: str | Path | None = None, data: str | None = None,
-                  defaults=None, schema=None):
+def load_scenario(*, filename: str | Path | None = None, data: str | None = None, defaults=None, schema=None):
     """Loads a YAML overlay onto ``defaults`` (the built-in scenario) and validates it.
 
     ``schema`` (default ``Scenario``) may be any dataclass of this kind with ``validate()``

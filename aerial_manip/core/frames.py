@@ -39,9 +39,13 @@ def rotation_WH(rpy):
         sr, cr = np.sin(rpy[0]), np.cos(rpy[0])
         sp, cp = np.sin(rpy[1]), np.cos(rpy[1])
         sy, cy = np.sin(rpy[2]), np.cos(rpy[2])
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
 
 
 def rotations_WH(rpy) -> np.ndarray:
@@ -53,8 +57,9 @@ def rotations_WH(rpy) -> np.ndarray:
 def rpy_from_rotation(R):
     """Roll-pitch-yaw (rad) of a rotation matrix (float; pitch in [-π/2, π/2])."""
     R = np.asarray(R, float)
-    return np.array([math.atan2(R[2, 1], R[2, 2]), math.asin(min(1.0, max(-1.0, -R[2, 0]))),
-                     math.atan2(R[1, 0], R[0, 0])])
+    return np.array(
+        [math.atan2(R[2, 1], R[2, 2]), math.asin(min(1.0, max(-1.0, -R[2, 0]))), math.atan2(R[1, 0], R[0, 0])]
+    )
 
 
 def wrap_angle(angle):
@@ -91,9 +96,9 @@ def euler_rates_to_body_rates(rpy, rpy_dot):
     roll, pitch = rpy[0], rpy[1]
     sr, cr = np.sin(roll), np.cos(roll)
     sp, cp = np.sin(pitch), np.cos(pitch)
-    return np.array([rpy_dot[0] - sp * rpy_dot[2],
-                     cr * rpy_dot[1] + sr * cp * rpy_dot[2],
-                     -sr * rpy_dot[1] + cr * cp * rpy_dot[2]])
+    return np.array(
+        [rpy_dot[0] - sp * rpy_dot[2], cr * rpy_dot[1] + sr * cp * rpy_dot[2], -sr * rpy_dot[1] + cr * cp * rpy_dot[2]]
+    )
 
 
 def yaw_rate_from_body_rates(rpy, u):

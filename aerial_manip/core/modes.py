@@ -16,10 +16,11 @@ from pydrake.systems.framework import Diagram
 class Mode:
     """One eigen-mode of a linearised loop: the eigenvalue (1/s), its natural frequency and
     damping ratio, and the states that dominate its eigenvector."""
+
     eigenvalue: complex
-    frequency_hz: float       # undamped natural frequency |λ|/2π
-    damping_ratio: float      # −Re λ / |λ|
-    dominant_states: list     # names of the largest entries of the eigenvector
+    frequency_hz: float  # undamped natural frequency |λ|/2π
+    damping_ratio: float  # −Re λ / |λ|
+    dominant_states: list  # names of the largest entries of the eigenvector
     # |eigenvector| over the plant's configuration states (the names in ``configuration``).
     participation: dict = field(default_factory=dict, repr=False)
     # The eigenvector (complex, unit 2-norm, in the order of the state names).
@@ -27,8 +28,12 @@ class Mode:
 
     def as_dict(self) -> dict:
         """The mode for a summary (JSON): eigenvalue [Re, Im], frequency, damping, states."""
-        return dict(eigenvalue=[self.eigenvalue.real, self.eigenvalue.imag], frequency_hz=self.frequency_hz,
-                    damping_ratio=self.damping_ratio, dominant_states=self.dominant_states)
+        return dict(
+            eigenvalue=[self.eigenvalue.real, self.eigenvalue.imag],
+            frequency_hz=self.frequency_hz,
+            damping_ratio=self.damping_ratio,
+            dominant_states=self.dominant_states,
+        )
 
 
 def leaf_systems(diagram: Diagram):
@@ -73,8 +78,7 @@ def without_frozen_states(A: np.ndarray, names: list[str]) -> tuple[np.ndarray, 
     det(sI − A) = s^k det(sI − A₁₁), and every other eigenvector is zero on them."""
     frozen = np.all(A == 0.0, axis=1)
     keep = ~frozen
-    return (A[np.ix_(keep, keep)], [n for n, k in zip(names, keep) if k],
-            [n for n, f in zip(names, frozen) if f])
+    return (A[np.ix_(keep, keep)], [n for n, k in zip(names, keep) if k], [n for n, f in zip(names, frozen) if f])
 
 
 def modes(A: np.ndarray, names: list[str], *, top: int = 3) -> list[Mode]:
@@ -93,9 +97,14 @@ def modes(A: np.ndarray, names: list[str], *, top: int = 3) -> list[Mode]:
         magnitude = abs(lam)
         vector = np.abs(vectors[configuration, i])
         dominant = [names[configuration[j]] for j in np.argsort(-vector, kind="stable")[:top]]
-        result.append(Mode(eigenvalue=complex(lam), frequency_hz=float(magnitude / (2 * np.pi)),
-                           damping_ratio=float(-lam.real / magnitude) if magnitude > 0 else 1.0,
-                           dominant_states=dominant,
-                           participation={names[j]: float(v) for j, v in zip(configuration, vector)},
-                           vector=vectors[:, i]))
+        result.append(
+            Mode(
+                eigenvalue=complex(lam),
+                frequency_hz=float(magnitude / (2 * np.pi)),
+                damping_ratio=float(-lam.real / magnitude) if magnitude > 0 else 1.0,
+                dominant_states=dominant,
+                participation={names[j]: float(v) for j, v in zip(configuration, vector)},
+                vector=vectors[:, i],
+            )
+        )
     return result

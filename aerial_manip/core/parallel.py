@@ -32,8 +32,19 @@ from typing import TypeVar
 
 from aerial_manip.core.config import ConfigError, check_in, check_int
 
-__all__ = ["DASK_DEFAULT_PORT", "EXECUTOR_KINDS", "SCHEDULER_TIMEOUT_S", "ProcessPool", "SerialExecutor", "connect_scheduler",
-           "executor_scope", "iterate_ordered", "make_executor", "map_ordered", "shutdown_executor"]
+__all__ = [
+    "DASK_DEFAULT_PORT",
+    "EXECUTOR_KINDS",
+    "SCHEDULER_TIMEOUT_S",
+    "ProcessPool",
+    "SerialExecutor",
+    "connect_scheduler",
+    "executor_scope",
+    "iterate_ordered",
+    "make_executor",
+    "map_ordered",
+    "shutdown_executor",
+]
 
 Item = TypeVar("Item")
 Result = TypeVar("Result")
@@ -46,8 +57,7 @@ SCHEDULER_TIMEOUT_S = 3.0
 DASK_DEFAULT_PORT = 8786
 
 
-def map_ordered(fn: Callable[[Item], Result], items: Iterable[Item],
-                executor: Executor | None = None) -> list[Result]:
+def map_ordered(fn: Callable[[Item], Result], items: Iterable[Item], executor: Executor | None = None) -> list[Result]:
     """``[fn(item) for item in items]``, on ``executor`` if given.
 
     With an executor the calls are submitted all at once and collected in
@@ -57,8 +67,9 @@ def map_ordered(fn: Callable[[Item], Result], items: Iterable[Item],
     return list(iterate_ordered(fn, items, executor))
 
 
-def iterate_ordered(fn: Callable[[Item], Result], items: Iterable[Item],
-                    executor: Executor | None = None) -> Iterator[Result]:
+def iterate_ordered(
+    fn: Callable[[Item], Result], items: Iterable[Item], executor: Executor | None = None
+) -> Iterator[Result]:
     """``map_ordered`` as a generator: each result as soon as it and every one before it
     are done (a progress display), in item order."""
     items = list(items)
@@ -105,8 +116,9 @@ class ProcessPool(ProcessPoolExecutor):
         context = multiprocessing.get_context("spawn")
         self._pid_queue = context.SimpleQueue()
         self._known_pids: set[int] = set()
-        super().__init__(max_workers=max_workers, mp_context=context, initializer=_report_pid,
-                         initargs=(self._pid_queue,))
+        super().__init__(
+            max_workers=max_workers, mp_context=context, initializer=_report_pid, initargs=(self._pid_queue,)
+        )
 
     def worker_pids(self) -> set[int]:
         """The process ids of the workers started so far."""
@@ -122,8 +134,7 @@ class ProcessPool(ProcessPoolExecutor):
                 os.kill(pid, signal.SIGTERM)
 
 
-def make_executor(kind: str = "serial", max_workers: int | None = None
-                  ) -> Executor:
+def make_executor(kind: str = "serial", max_workers: int | None = None) -> Executor:
     """An executor for map_ordered.
 
     ``"serial"``: a SerialExecutor (runs in this process; ``max_workers``
@@ -212,8 +223,13 @@ def connect_scheduler(address: str, *, timeout_s: float = SCHEDULER_TIMEOUT_S, p
 
 
 @contextlib.contextmanager
-def executor_scope(*, workers: int = 1, scheduler: str | None = None, stop: Callable[[], object] | None = None,
-                   scheduler_path: str = "scheduler") -> Iterator[Executor | None]:
+def executor_scope(
+    *,
+    workers: int = 1,
+    scheduler: str | None = None,
+    stop: Callable[[], object] | None = None,
+    scheduler_path: str = "scheduler",
+) -> Iterator[Executor | None]:
     """``with executor_scope(...) as executor``: the executor of the Dask scheduler at
     ``scheduler`` (see connect_scheduler; ``scheduler_path`` names it in errors), else a
     spawned process pool of ``workers`` when ``workers`` > 1, else None (run in this

@@ -36,9 +36,16 @@ class ProgressBar:
         if self.bar is None:
             stream = self._file if self._file is not None else sys.stderr
             terminal = hasattr(stream, "isatty") and stream.isatty()
-            self.bar = tqdm(total=total, desc=self._desc, unit=self._unit, bar_format=self._format, file=stream,
-                            mininterval=TERMINAL_INTERVAL_S if terminal else LOG_INTERVAL_S, dynamic_ncols=terminal,
-                            leave=True)
+            self.bar = tqdm(
+                total=total,
+                desc=self._desc,
+                unit=self._unit,
+                bar_format=self._format,
+                file=stream,
+                mininterval=TERMINAL_INTERVAL_S if terminal else LOG_INTERVAL_S,
+                dynamic_ncols=terminal,
+                leave=True,
+            )
         if total != self.bar.total:
             self.bar.total = total
         if status:

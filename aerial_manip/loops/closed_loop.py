@@ -56,8 +56,9 @@ class HelicopterSystems:
             rotor_context.SetContinuousState(np.r_[weight, np.zeros(rotor_context.num_continuous_states() - 1)])
 
 
-def add_sample_hold(builder: DiagramBuilder, source: OutputPort, rate_hz: float | None, name: str,
-                    plant_time_step: float = 0.0) -> OutputPort:
+def add_sample_hold(
+    builder: DiagramBuilder, source: OutputPort, rate_hz: float | None, name: str, plant_time_step: float = 0.0
+) -> OutputPort:
     """``source`` through a zero-order hold at ``rate_hz`` (a sampled controller's output),
     or ``source`` itself when ``rate_hz`` is None (continuous) or its period is the
     discrete plant's ``plant_time_step``: the plant's step holds its inputs already, and a
@@ -93,8 +94,9 @@ class EnvironmentSystems:
     grasp: System
 
 
-def add_pole_environment(builder: DiagramBuilder, am: AerialManipulator, scenario: Scenario,
-                         time_step: float = 0.0) -> EnvironmentSystems:
+def add_pole_environment(
+    builder: DiagramBuilder, am: AerialManipulator, scenario: Scenario, time_step: float = 0.0
+) -> EnvironmentSystems:
     """Adds the jam on the pole's slide (wired to the plant's applied generalized force)
     and the grasp between the tcp and the pole's grasp point (its ``spatial_force`` for
     ``add_helicopter``'s ``extra_forces``). Needs ``scenario.scene.enabled``.
@@ -103,27 +105,44 @@ def add_pole_environment(builder: DiagramBuilder, am: AerialManipulator, scenari
     plant, add = am.plant, builder.AddNamedSystem
     if am.scene is None:
         raise ValueError("scene.enabled: the pole environment needs the pole scene in the plant")
-    jam = add("environment.pole_jam", PoleJam(scenario.scene, plant.num_velocities(), am.pole_slide.velocity_start(),
-                                              time_step))
+    jam = add(
+        "environment.pole_jam",
+        PoleJam(scenario.scene, plant.num_velocities(), am.pole_slide.velocity_start(), time_step),
+    )
     builder.Connect(plant.get_state_output_port(am.scene), jam.GetInputPort("pole_state"))
     builder.Connect(jam.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port())
     pole = plant.GetBodyByName("pole", am.scene)
     grasp_frame = plant.GetFrameByName("grasp_point", am.scene)
-    grasp = add("environment.grasp", GraspCoupling(
-        scenario.scene, int(am.frame_E.body().index()), am.frame_E.GetFixedPoseInBodyFrame().translation(),
-        int(pole.index()), grasp_frame.GetFixedPoseInBodyFrame().translation()))
+    grasp = add(
+        "environment.grasp",
+        GraspCoupling(
+            scenario.scene,
+            int(am.frame_E.body().index()),
+            am.frame_E.GetFixedPoseInBodyFrame().translation(),
+            int(pole.index()),
+            grasp_frame.GetFixedPoseInBodyFrame().translation(),
+        ),
+    )
     builder.Connect(plant.get_body_poses_output_port(), grasp.GetInputPort("body_poses"))
     builder.Connect(plant.get_body_spatial_velocities_output_port(), grasp.GetInputPort("body_spatial_velocities"))
     return EnvironmentSystems(jam=jam, grasp=grasp)
 
 
-def add_helicopter(builder: DiagramBuilder, am: AerialManipulator, scenario: Scenario, *,
-                   ft_wrench: OutputPort | None = None, fuselage_state: OutputPort | None = None,
-                   arm_state: OutputPort | None = None, rates: ControllerRates | None = None,
-                   extra_forces: Sequence[OutputPort | Callable[[object], OutputPort]] = (),
-                   true_rotor: RotorConfig | None = None,
-                   open_attitude_loop: bool = False, time_step: float = 0.0,
-                   rotor_limit_windows: tuple = ()) -> HelicopterSystems:
+def add_helicopter(
+    builder: DiagramBuilder,
+    am: AerialManipulator,
+    scenario: Scenario,
+    *,
+    ft_wrench: OutputPort | None = None,
+    fuselage_state: OutputPort | None = None,
+    arm_state: OutputPort | None = None,
+    rates: ControllerRates | None = None,
+    extra_forces: Sequence[OutputPort | Callable[[object], OutputPort]] = (),
+    true_rotor: RotorConfig | None = None,
+    open_attitude_loop: bool = False,
+    time_step: float = 0.0,
+    rotor_limit_windows: tuple = (),
+) -> HelicopterSystems:
     """Adds the rotor and the position, attitude and yaw loops (and C when configured),
     wired to the plant.
 
@@ -158,14 +177,14 @@ def add_helicopter(builder: DiagramBuilder, am: AerialManipulator, scenario: Sce
     arm_state = arm_state if arm_state is not None else plant.get_state_output_port(am.arm)
     true_rotor = true_rotor if true_rotor is not None else scenario.rotor
     add = builder.AddNamedSystem
-    rotor = add("helicopter.rotor", rotor_dynamics(rotor_layout(am, true_rotor), true_rotor, time_step,
-                                                        rotor_limit_windows))
+    rotor = add(
+        "helicopter.rotor", rotor_dynamics(rotor_layout(am, true_rotor), true_rotor, time_step, rotor_limit_windows)
+    )
     # The position integral (if any) advances at the loop's sample period, or with the
     # discrete plant's step, or continuously.
     integral_period_s = 1.0 / rates.position_hz if rates is not None else time_step
     position = add("helicopter.position_controller", PositionController(model, gains, integral_period_s))
-    attitude = add("helicopter.attitude_controller",
-                   AttitudeController(model, gains, scenario, open_attitude_loop))
+    attitude = add("helicopter.attitude_controller", AttitudeController(model, gains, scenario, open_attitude_loop))
     yaw = add("helicopter.yaw_controller", YawController(model, gains))
     builder.Connect(true_fuselage, rotor.GetInputPort("fuselage_state"))
     for system in (position, attitude, yaw):
@@ -175,15 +194,23 @@ def add_helicopter(builder: DiagramBuilder, am: AerialManipulator, scenario: Sce
         return add_sample_hold(builder, port, rate, f"helicopter.zoh.{name}", time_step)
 
     position_hz = rates.position_hz if rates is not None else None
-    builder.Connect(sampled(position.GetOutputPort("lift_command"), position_hz, "lift"),
-                    rotor.GetInputPort("lift_command"))
-    builder.Connect(sampled(position.GetOutputPort("attitude_target"), position_hz, "attitude_target"),
-                    attitude.GetInputPort("attitude_target"))
-    builder.Connect(sampled(attitude.GetOutputPort("hub_torque_command"),
-                            rates.attitude_hz if rates is not None else None, "hub_torque"),
-                    rotor.GetInputPort("hub_torque_command"))
-    builder.Connect(sampled(yaw.GetOutputPort("yaw_torque_command"), rates.yaw_hz if rates is not None else None,
-                            "yaw_torque"), rotor.GetInputPort("yaw_torque_command"))
+    builder.Connect(
+        sampled(position.GetOutputPort("lift_command"), position_hz, "lift"), rotor.GetInputPort("lift_command")
+    )
+    builder.Connect(
+        sampled(position.GetOutputPort("attitude_target"), position_hz, "attitude_target"),
+        attitude.GetInputPort("attitude_target"),
+    )
+    builder.Connect(
+        sampled(
+            attitude.GetOutputPort("hub_torque_command"), rates.attitude_hz if rates is not None else None, "hub_torque"
+        ),
+        rotor.GetInputPort("hub_torque_command"),
+    )
+    builder.Connect(
+        sampled(yaw.GetOutputPort("yaw_torque_command"), rates.yaw_hz if rates is not None else None, "yaw_torque"),
+        rotor.GetInputPort("yaw_torque_command"),
+    )
     if gains.decoupling == "D_tilde":
         builder.Connect(arm_state, attitude.GetInputPort("arm_state"))
         builder.Connect(position.GetOutputPort("acceleration_target"), attitude.GetInputPort("acceleration_target"))
@@ -194,12 +221,15 @@ def add_helicopter(builder: DiagramBuilder, am: AerialManipulator, scenario: Sce
         compensator = add("helicopter.compensator", Compensator(model))
         builder.Connect(ft_wrench, compensator.GetInputPort("ft_wrench"))
         for system in (attitude, yaw):
-            builder.Connect(compensator.GetOutputPort("compensation_torque"), system.GetInputPort("compensation_torque"))
+            builder.Connect(
+                compensator.GetOutputPort("compensation_torque"), system.GetInputPort("compensation_torque")
+            )
         builder.Connect(compensator.GetOutputPort("interaction_force"), position.GetInputPort("interaction_force"))
     forces = [force(rotor) if callable(force) else force for force in extra_forces]
     add_applied_forces(builder, am, [rotor.GetOutputPort("spatial_force"), *forces])
-    return HelicopterSystems(rotor=rotor, position=position, attitude=attitude, yaw=yaw, compensator=compensator,
-                             model=model)
+    return HelicopterSystems(
+        rotor=rotor, position=position, attitude=attitude, yaw=yaw, compensator=compensator, model=model
+    )
 
 
 @dataclass
@@ -213,10 +243,17 @@ class ArmSystems:
     impedance: bool
 
 
-def add_arm_controller(builder: DiagramBuilder, am: AerialManipulator, scenario: Scenario, *,
-                       arm_state: OutputPort | None = None, fuselage_state: OutputPort | None = None,
-                       rate_hz: float | None = None, time_step: float = 0.0,
-                       joint_target: OutputPort | None = None) -> ArmSystems:
+def add_arm_controller(
+    builder: DiagramBuilder,
+    am: AerialManipulator,
+    scenario: Scenario,
+    *,
+    arm_state: OutputPort | None = None,
+    fuselage_state: OutputPort | None = None,
+    rate_hz: float | None = None,
+    time_step: float = 0.0,
+    joint_target: OutputPort | None = None,
+) -> ArmSystems:
     """Adds the arm's controller, wired to the plant's actuation: the joint hold (PD +
     gravity compensation) when ``scenario.coupling`` is "none", else the Cartesian
     impedance controller (its ``ee_target`` input left unconnected), behind the joint
@@ -236,19 +273,23 @@ def add_arm_controller(builder: DiagramBuilder, am: AerialManipulator, scenario:
     if impedance and joint_target is not None:
         raise ValueError("add_arm_controller.joint_target: the joint hold's target; coupling modes track ee_target")
     if impedance:
-        controller = builder.AddNamedSystem("arm.impedance_controller",
-                                            CartesianImpedanceController(scenario, scenario.impedance, time_step))
+        controller = builder.AddNamedSystem(
+            "arm.impedance_controller", CartesianImpedanceController(scenario, scenario.impedance, time_step)
+        )
     else:
-        controller = builder.AddNamedSystem("arm.hold_controller", JointHoldController(
-            scenario, scenario.initial_arm_pose(), scenario.arm_hold, joint_target is not None))
+        controller = builder.AddNamedSystem(
+            "arm.hold_controller",
+            JointHoldController(scenario, scenario.initial_arm_pose(), scenario.arm_hold, joint_target is not None),
+        )
         if joint_target is not None:
             builder.Connect(joint_target, controller.GetInputPort("arm_target"))
     builder.Connect(arm_state, controller.GetInputPort("arm_state"))
     builder.Connect(fuselage_state, controller.GetInputPort("fuselage_state"))
     torque = add_sample_hold(builder, controller.GetOutputPort("arm_torque"), rate_hz, "arm.zoh.torque", time_step)
     if impedance and scenario.impedance.torque_lag_s > 0:
-        lag = builder.AddNamedSystem("arm.torque_loop", JointTorqueLag(scenario.impedance.torque_lag_s,
-                                                                       time_step=time_step))
+        lag = builder.AddNamedSystem(
+            "arm.torque_loop", JointTorqueLag(scenario.impedance.torque_lag_s, time_step=time_step)
+        )
         builder.Connect(torque, lag.GetInputPort("torque_command"))
         torque = lag.GetOutputPort("torque")
     builder.Connect(torque, plant.get_actuation_input_port(am.arm))

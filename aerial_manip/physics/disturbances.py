@@ -41,8 +41,11 @@ def FuselageGust_(T):
             LeafSystem_[T].__init__(self, converter)
             self._body, self._config = int(fuselage_body_index), config
             self.DeclareAbstractOutputPort(
-                "spatial_force", lambda: Value[List[ExternallyAppliedSpatialForce_[T]]]([]),
-                self._calc, prerequisites_of_calc={self.time_ticket()})
+                "spatial_force",
+                lambda: Value[List[ExternallyAppliedSpatialForce_[T]]]([]),
+                self._calc,
+                prerequisites_of_calc={self.time_ticket()},
+            )
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._body, other._config, converter=converter)
@@ -83,8 +86,9 @@ def EndEffectorTargetMotion_(T):
             LeafSystem_[T].__init__(self, converter)
             self._config = config
             self._input = self.DeclareVectorInputPort("ee_target", 12)
-            self.DeclareVectorOutputPort("ee_target", 12, self._calc,
-                                         prerequisites_of_calc={self.time_ticket(), self._input.ticket()})
+            self.DeclareVectorOutputPort(
+                "ee_target", 12, self._calc, prerequisites_of_calc={self.time_ticket(), self._input.ticket()}
+            )
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._config, converter=converter)
@@ -115,7 +119,8 @@ def joint_swing_amplitudes(config: ArmSwingConfig, q0, lower, upper, rated_speed
         if not lower[i] <= q0[i] + sign * size <= upper[i]:
             raise ConfigError(
                 f"arm_swing.period_s: joint {joint} would swing {np.degrees(size):.0f}° from {q0[i]:.3f} rad, "
-                f"outside its range [{lower[i]:.3f}, {upper[i]:.3f}] rad; shorten the period or the speed_fraction")
+                f"outside its range [{lower[i]:.3f}, {upper[i]:.3f}] rad; shorten the period or the speed_fraction"
+            )
         amplitudes[i] = sign * size
     return amplitudes
 

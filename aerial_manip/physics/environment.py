@@ -19,13 +19,13 @@ import numpy as np
 from pydrake.common.cpp_param import List
 from pydrake.common.value import Value
 from pydrake.math import RigidTransform_
-from pydrake.multibody.math import SpatialForce_, SpatialVelocity_
+from pydrake.multibody.math import SpatialVelocity_
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
-from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from aerial_manip.core.config import SceneConfig
+from aerial_manip.physics.applied_wrench import AppliedWrench
 
 
 @TemplateSystem.define("PoleJam_")
@@ -50,8 +50,14 @@ def PoleJam_(T):
             - friction_force
         """
 
-        def _construct(self, config: SceneConfig, num_velocities: int, slide_velocity_index: int,
-                       time_step: float = 0.0, converter=None):
+        def _construct(
+            self,
+            config: SceneConfig,
+            num_velocities: int,
+            slide_velocity_index: int,
+            time_step: float = 0.0,
+            converter=None,
+        ):
             LeafSystem_[T].__init__(self, converter)
             self._config, self._nv, self._index = config, int(num_velocities), int(slide_velocity_index)
             self._time_step = float(time_step)
@@ -63,8 +69,9 @@ def PoleJam_(T):
             else:
                 self.DeclareContinuousState(2)
                 deps = {self.xc_ticket(), self._state_port.ticket()}
-            self.DeclareVectorOutputPort("generalized_force", self._nv, self._calc_generalized,
-                                         prerequisites_of_calc=deps)
+            self.DeclareVectorOutputPort(
+                "generalized_force", self._nv, self._calc_generalized, prerequisites_of_calc=deps
+            )
             self.DeclareVectorOutputPort("friction_force", 1, self._calc_force, prerequisites_of_calc=deps)
 
         def _construct_copy(self, other, converter=None):
@@ -121,7 +128,8 @@ def PoleJam_(T):
             if slip == 0.0:
                 return  # stuck: the state (handed in at its current value) stays as it is
             state.get_mutable_vector().SetFromVector(
-                [x_s + self._time_step * slip, min(loosened + self._time_step * loosen, 1.0)])
+                [x_s + self._time_step * slip, min(loosened + self._time_step * loosen, 1.0)]
+            )
 
         def _calc_force(self, context, output):
             output.SetFromVector([self.force(context)])
@@ -160,24 +168,29 @@ def GraspCoupling_(T):
             - grasp_force
         """
 
-        def _construct(self, config: SceneConfig, gripper_body: int, p_GripperTcp, pole_body: int,
-                       p_PoleGrasp, converter=None):
+        def _construct(
+            self, config: SceneConfig, gripper_body: int, p_GripperTcp, pole_body: int, p_PoleGrasp, converter=None
+        ):
             LeafSystem_[T].__init__(self, converter)
             self._args = (config, int(gripper_body), tuple(p_GripperTcp), int(pole_body), tuple(p_PoleGrasp))
             self._config = config
-            # Template lookups cost ~5 µs each; these run at every integrator stage.
-            self._AppliedForce, self._SpatialForce = ExternallyAppliedSpatialForce_[T], SpatialForce_[T]
             self._gripper, self._pole = int(gripper_body), int(pole_body)
             self._p_G, self._p_P = np.asarray(p_GripperTcp, float), np.asarray(p_PoleGrasp, float)
+            self._applied = AppliedWrench(T, [(self._gripper, self._p_G), (self._pole, self._p_P)])
             self._poses = self.DeclareAbstractInputPort("body_poses", Value[List[RigidTransform_[T]]]([]))
             self._velocities = self.DeclareAbstractInputPort(
-                "body_spatial_velocities", Value[List[SpatialVelocity_[T]]]([]))
+                "body_spatial_velocities", Value[List[SpatialVelocity_[T]]]([])
+            )
             self._grasp = self.DeclareVectorInputPort("grasp", 1)
             self.DeclareAbstractOutputPort(
-                "spatial_force", lambda: Value[List[ExternallyAppliedSpatialForce_[T]]]([]), self._calc_forces,
-                prerequisites_of_calc={self.all_input_ports_ticket()})
-            self.DeclareVectorOutputPort("grasp_force", 3, self._calc_grasp_force,
-                                         prerequisites_of_calc={self.all_input_ports_ticket()})
+                "spatial_force",
+                lambda: Value[List[ExternallyAppliedSpatialForce_[T]]]([]),
+                self._calc_forces,
+                prerequisites_of_calc={self.all_input_ports_ticket()},
+            )
+            self.DeclareVectorOutputPort(
+                "grasp_force", 3, self._calc_grasp_force, prerequisites_of_calc={self.all_input_ports_ticket()}
+            )
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, *other._args, converter=converter)
@@ -188,8 +201,9 @@ def GraspCoupling_(T):
             R = X_WB.rotation().matrix()
             r_W = R @ p_B
             w, v = V_WB.rotational(), V_WB.translational()
-            velocity = v + np.array([w[1] * r_W[2] - w[2] * r_W[1], w[2] * r_W[0] - w[0] * r_W[2],
-                                     w[0] * r_W[1] - w[1] * r_W[0]])
+            velocity = v + np.array(
+                [w[1] * r_W[2] - w[2] * r_W[1], w[2] * r_W[0] - w[0] * r_W[2], w[0] * r_W[1] - w[1] * r_W[0]]
+            )
             return X_WB.translation() + r_W, velocity
 
         def grasp_force_W(self, context):
@@ -211,15 +225,7 @@ def GraspCoupling_(T):
                 return
             force = self.grasp_force_W(context)
             zero = 0.0 * force
-            on_gripper = self._AppliedForce()
-            on_gripper.body_index = BodyIndex(self._gripper)
-            on_gripper.p_BoBq_B = self._p_G
-            on_gripper.F_Bq_W = self._SpatialForce(tau=zero, f=force)
-            on_pole = self._AppliedForce()
-            on_pole.body_index = BodyIndex(self._pole)
-            on_pole.p_BoBq_B = self._p_P
-            on_pole.F_Bq_W = self._SpatialForce(tau=zero, f=-force)
-            output.set_value([on_gripper, on_pole])
+            self._applied.write(output, np.concatenate([zero, force]), np.concatenate([zero, -force]))
 
     return Impl
 

@@ -27,7 +27,6 @@ Other targets: ``rotor`` ``saturation`` (the rotor's thrust and hub-torque limit
 is ``magnitude`` N instead of the scene's, for the whole run: start_s 0, duration_s .inf).
 """
 
-
 import math
 from dataclasses import dataclass
 
@@ -37,9 +36,16 @@ SENSOR_TARGETS = ("imu", "gps", "ft", "joints", "vision")
 # target -> kind -> (what the magnitude is, its unit); "" : the kind takes no magnitude.
 _BIAS_UNITS = dict(imu="rad/s", gps="m", ft="N", joints="rad", vision="m")
 FAULT_KINDS = {
-    **{target: {"dropout": ("", ""), "freeze": ("", ""), "bias": ("step", _BIAS_UNITS[target]),
-                "noise": ("noise factor > 1", "1"), "latency": ("extra latency", "s")}
-       for target in SENSOR_TARGETS},
+    **{
+        target: {
+            "dropout": ("", ""),
+            "freeze": ("", ""),
+            "bias": ("step", _BIAS_UNITS[target]),
+            "noise": ("noise factor > 1", "1"),
+            "latency": ("extra latency", "s"),
+        }
+        for target in SENSOR_TARGETS
+    },
     "rotor": {"saturation": ("fraction of the limits in (0, 1)", "1")},
     "pole": {"jam": ("holding force", "N")},
 }
@@ -79,8 +85,10 @@ class FaultConfig:
             fail(f"{path}.duration_s", f"must be > 0 (.inf: to the end of the run), got {self.duration_s}")
         self._validate_magnitude(f"{path}.magnitude")
         if self.target == "pole" and (self.start_s != 0.0 or math.isfinite(self.duration_s)):
-            fail(f"{path}.duration_s", "a pole jam is how the fixing holds the pole for the whole run: "
-                 "start_s 0, duration_s .inf")
+            fail(
+                f"{path}.duration_s",
+                "a pole jam is how the fixing holds the pole for the whole run: start_s 0, duration_s .inf",
+            )
 
     def _validate_magnitude(self, path: str) -> None:
         value, (meaning, unit) = self.magnitude, FAULT_KINDS[self.target][self.kind]
@@ -103,9 +111,15 @@ class FaultConfig:
     def describe(self) -> dict:
         """The fault as the summary records it (``summary.json["faults"]``)."""
         meaning, unit = FAULT_KINDS[self.target][self.kind]
-        return dict(target=self.target, kind=self.kind, start_s=float(self.start_s),
-                    end_s=float(self.end_s) if math.isfinite(self.end_s) else None,
-                    magnitude=float(self.magnitude), magnitude_meaning=meaning or None, unit=unit or None)
+        return dict(
+            target=self.target,
+            kind=self.kind,
+            start_s=float(self.start_s),
+            end_s=float(self.end_s) if math.isfinite(self.end_s) else None,
+            magnitude=float(self.magnitude),
+            magnitude_meaning=meaning or None,
+            unit=unit or None,
+        )
 
 
 @dataclass(frozen=True)
@@ -130,5 +144,6 @@ def validate_faults(faults, path: str = "faults") -> None:
 
 def fault_windows(faults, target: str) -> tuple[FaultWindow, ...]:
     """The windows of the faults on ``target``, in the order declared."""
-    return tuple(FaultWindow(f.kind, float(f.start_s), float(f.end_s), float(f.magnitude))
-                 for f in faults if f.target == target)
+    return tuple(
+        FaultWindow(f.kind, float(f.start_s), float(f.end_s), float(f.magnitude)) for f in faults if f.target == target
+    )

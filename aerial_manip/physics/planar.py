@@ -188,10 +188,7 @@ def state_index(name: str) -> int:
     try:
         return PLANAR_STATE_NAMES.index(name)
     except ValueError:
-        raise ConfigError(
-            f"unknown planar state {name!r}; expected one of "
-            f"{PLANAR_STATE_NAMES}"
-        ) from None
+        raise ConfigError(f"unknown planar state {name!r}; expected one of {PLANAR_STATE_NAMES}") from None
 
 
 def _require_positive(owner: str, name: str, value: float) -> None:
@@ -213,10 +210,7 @@ def _from_mapping(cls, data: Mapping[str, Any]):
     names = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(data) - names)
     if unknown:
-        raise ConfigError(
-            f"{cls.__name__}: unknown field(s) {unknown}; "
-            f"allowed: {sorted(names)}"
-        )
+        raise ConfigError(f"{cls.__name__}: unknown field(s) {unknown}; allowed: {sorted(names)}")
     return cls(**dict(data))
 
 
@@ -262,8 +256,7 @@ class PlanarParams:
         for name in ("m_h", "m_l", "l", "I_h_zz", "I_l_zz", "g"):
             _require_positive("PlanarParams", name, getattr(self, name))
         if self.dynamics not in PLANAR_DYNAMICS:
-            fail("PlanarParams.dynamics",
-                 f"must be one of {PLANAR_DYNAMICS}, got {self.dynamics!r}")
+            fail("PlanarParams.dynamics", f"must be one of {PLANAR_DYNAMICS}, got {self.dynamics!r}")
 
     @property
     def m_total(self) -> float:
@@ -337,15 +330,9 @@ class PlanarControllerParams:
         for name in ("x_ref", "y_ref"):
             _require_finite(owner, name, getattr(self, name))
         if self.arm_mode not in ARM_MODES:
-            raise ConfigError(
-                f"{owner}.arm_mode: must be one of {ARM_MODES}, got "
-                f"{self.arm_mode!r}"
-            )
+            raise ConfigError(f"{owner}.arm_mode: must be one of {ARM_MODES}, got {self.arm_mode!r}")
         if not isinstance(self.arm_rate_feedforward, bool):
-            raise ConfigError(
-                f"{owner}.arm_rate_feedforward: must be a bool, got "
-                f"{self.arm_rate_feedforward!r}"
-            )
+            raise ConfigError(f"{owner}.arm_rate_feedforward: must be a bool, got {self.arm_rate_feedforward!r}")
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "PlanarControllerParams":
@@ -370,9 +357,17 @@ def hover_lift_force(params: PlanarParams) -> float:
     return params.m_total * params.g
 
 
-def planar_motion(params: PlanarParams, theta, q, omega, lift_force, torque,
-                  arm_rate, arm_acceleration_bias=0.0,
-                  arm_acceleration_gain=0.0):
+def planar_motion(
+    params: PlanarParams,
+    theta,
+    q,
+    omega,
+    lift_force,
+    torque,
+    arm_rate,
+    arm_acceleration_bias=0.0,
+    arm_acceleration_gain=0.0,
+):
     """``(v_x_dot, v_y_dot, omega_dot, u_dot)`` of the planar model (m/s^2,
     m/s^2, rad/s^2, rad/s^2) for any scalar type (float, AutoDiffXd,
     Expression); ``u_dot`` is the arm joint's acceleration.
@@ -394,7 +389,7 @@ def planar_motion(params: PlanarParams, theta, q, omega, lift_force, torque,
     p = params
     M = p.m_h + p.m_l
     c = p.m_l * p.l  # first moment of the link about the hinge, kg m
-    K_eff = p.I_l_zz + p.m_l * p.l ** 2 * p.m_h / M  # kg m^2
+    K_eff = p.I_l_zz + p.m_l * p.l**2 * p.m_h / M  # kg m^2
     phi = theta + q
     s_phi = sin(phi)
     c_phi = cos(phi)
@@ -410,25 +405,31 @@ def planar_motion(params: PlanarParams, theta, q, omega, lift_force, torque,
         u_dot = 0.0 * omega_dot
         link_acceleration = omega_dot
     b_x = -lift_force * sin(theta) + c * s_phi * phi_dot * phi_dot
-    b_y = (lift_force * cos(theta) - M * p.g
-           - c * c_phi * phi_dot * phi_dot)
+    b_y = lift_force * cos(theta) - M * p.g - c * c_phi * phi_dot * phi_dot
     v_x_dot = (b_x - c * c_phi * link_acceleration) / M
     v_y_dot = (b_y - c * s_phi * link_acceleration) / M
     return v_x_dot, v_y_dot, omega_dot, u_dot
 
 
-def planar_accelerations(params: PlanarParams, theta, q, omega,
-                         lift_force, torque, arm_rate,
-                         arm_acceleration_bias=0.0, arm_acceleration_gain=0.0):
+def planar_accelerations(
+    params: PlanarParams,
+    theta,
+    q,
+    omega,
+    lift_force,
+    torque,
+    arm_rate,
+    arm_acceleration_bias=0.0,
+    arm_acceleration_gain=0.0,
+):
     """``(v_x_dot, v_y_dot, omega_dot)`` (m/s^2, m/s^2, rad/s^2): the first
     three of planar_motion (see there; same arguments)."""
-    return planar_motion(params, theta, q, omega, lift_force, torque,
-                         arm_rate, arm_acceleration_bias,
-                         arm_acceleration_gain)[:3]
+    return planar_motion(
+        params, theta, q, omega, lift_force, torque, arm_rate, arm_acceleration_bias, arm_acceleration_gain
+    )[:3]
 
 
-def interaction_force(params: PlanarParams, theta, q, omega, omega_dot,
-                      arm_rate, arm_acceleration=0.0):
+def interaction_force(params: PlanarParams, theta, q, omega, omega_dot, arm_rate, arm_acceleration=0.0):
     """``F_int = f1 + f2`` along x, N:
     ``f1 = -l m_l cos(theta + q) (omega_dot + u_dot)``,
     ``f2 = l m_l sin(theta + q) (omega + u)^2``, with the joint's rate
@@ -444,8 +445,7 @@ def interaction_force(params: PlanarParams, theta, q, omega, omega_dot,
     c = params.m_l * params.l
     phi = theta + q
     phi_dot = omega + arm_rate
-    return (-c * cos(phi) * (omega_dot + arm_acceleration)
-            + c * sin(phi) * phi_dot * phi_dot)
+    return -c * cos(phi) * (omega_dot + arm_acceleration) + c * sin(phi) * phi_dot * phi_dot
 
 
 def _unpack_state(x):
@@ -502,14 +502,17 @@ def PlanarHelicopterArm_(T):
             params.validate()
             self._params = params
             n = len(PLANAR_STATE_NAMES)
-            self._lift_force_port = self.DeclareVectorInputPort(
-                "lift_force", 1)
+            self._lift_force_port = self.DeclareVectorInputPort("lift_force", 1)
             self._torque_port = self.DeclareVectorInputPort("torque", 1)
             self._arm_rate_port = self.DeclareVectorInputPort("arm_rate", 1)
             self._arm_acceleration_ports = (
-                (self.DeclareVectorInputPort("arm_acceleration_bias", 1),
-                 self.DeclareVectorInputPort("arm_acceleration_gain", 1))
-                if params.dynamics == "exact" else ())
+                (
+                    self.DeclareVectorInputPort("arm_acceleration_bias", 1),
+                    self.DeclareVectorInputPort("arm_acceleration_gain", 1),
+                )
+                if params.dynamics == "exact"
+                else ()
+            )
             self.DeclareContinuousState(n)
             # Time is listed though no output depends on it: after a rejected
             # runge_kutta5 step Drake restores xc through a live reference
@@ -518,15 +521,15 @@ def PlanarHelicopterArm_(T):
             # (tests/test_crossval_planar.py).
             state_and_time = {self.time_ticket(), self.xc_ticket()}
             self._state_port = self.DeclareVectorOutputPort(
-                "state", n, self._calc_state,
-                prerequisites_of_calc=state_and_time)
+                "state", n, self._calc_state, prerequisites_of_calc=state_and_time
+            )
             state_and_inputs = state_and_time | {self.all_input_ports_ticket()}
             self._interaction_force_port = self.DeclareVectorOutputPort(
-                "interaction_force", 1, self._calc_interaction_force,
-                prerequisites_of_calc=state_and_inputs)
+                "interaction_force", 1, self._calc_interaction_force, prerequisites_of_calc=state_and_inputs
+            )
             self._power_port = self.DeclareVectorOutputPort(
-                "power", 1, self._calc_power,
-                prerequisites_of_calc=state_and_inputs)
+                "power", 1, self._calc_power, prerequisites_of_calc=state_and_inputs
+            )
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._params, converter=converter)
@@ -545,23 +548,17 @@ def PlanarHelicopterArm_(T):
             return context.get_continuous_state_vector().CopyToVector()
 
         def _f_int(self, context):
-            x, y, theta, q, v_x, v_y, omega = _unpack_state(
-                self._state(context))
+            x, y, theta, q, v_x, v_y, omega = _unpack_state(self._state(context))
             F, T_in, u, b, s = self._inputs(context)
-            _, _, omega_dot, u_dot = planar_motion(
-                self._params, theta, q, omega, F, T_in, u, b, s)
-            f_int = interaction_force(
-                self._params, theta, q, omega, omega_dot, u, u_dot)
+            _, _, omega_dot, u_dot = planar_motion(self._params, theta, q, omega, F, T_in, u, b, s)
+            f_int = interaction_force(self._params, theta, q, omega, omega_dot, u, u_dot)
             return f_int, v_x
 
         def DoCalcTimeDerivatives(self, context, derivatives):
-            x, y, theta, q, v_x, v_y, omega = _unpack_state(
-                self._state(context))
+            x, y, theta, q, v_x, v_y, omega = _unpack_state(self._state(context))
             F, T_in, u, b, s = self._inputs(context)
-            v_x_dot, v_y_dot, omega_dot, _ = planar_motion(
-                self._params, theta, q, omega, F, T_in, u, b, s)
-            derivatives.get_mutable_vector().SetFromVector(
-                np.array([v_x, v_y, omega, u, v_x_dot, v_y_dot, omega_dot]))
+            v_x_dot, v_y_dot, omega_dot, _ = planar_motion(self._params, theta, q, omega, F, T_in, u, b, s)
+            derivatives.get_mutable_vector().SetFromVector(np.array([v_x, v_y, omega, u, v_x_dot, v_y_dot, omega_dot]))
 
         def _calc_state(self, context, output: BasicVector_[T]):
             output.SetFromVector(self._state(context))
@@ -611,35 +608,30 @@ def PlanarHelicopterController_(T):
         state: the two controllers are independent, as in the paper.
         """
 
-        def _construct(self, params: PlanarParams,
-                       controller_params: PlanarControllerParams,
-                       converter=None):
+        def _construct(self, params: PlanarParams, controller_params: PlanarControllerParams, converter=None):
             LeafSystem_[T].__init__(self, converter)
             params.validate()
             controller_params.validate()
             self._params = params
             self._controller_params = controller_params
-            self._state_port = self.DeclareVectorInputPort(
-                "state", len(PLANAR_STATE_NAMES))
+            self._state_port = self.DeclareVectorInputPort("state", len(PLANAR_STATE_NAMES))
             only_state = {self._state_port.ticket()}
             self._lift_force_port = self.DeclareVectorOutputPort(
-                "lift_force", 1, self._calc_lift_force,
-                prerequisites_of_calc=only_state)
+                "lift_force", 1, self._calc_lift_force, prerequisites_of_calc=only_state
+            )
             self._torque_port = self.DeclareVectorOutputPort(
-                "torque", 1, self._calc_torque,
-                prerequisites_of_calc=only_state)
+                "torque", 1, self._calc_torque, prerequisites_of_calc=only_state
+            )
             self._desired_attitude_port = self.DeclareVectorOutputPort(
-                "desired_attitude", 1, self._calc_desired_attitude,
-                prerequisites_of_calc=only_state)
+                "desired_attitude", 1, self._calc_desired_attitude, prerequisites_of_calc=only_state
+            )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._params, other._controller_params,
-                            converter=converter)
+            Impl._construct(self, other._params, other._controller_params, converter=converter)
 
         def _desired_acceleration(self, context):
             c = self._controller_params
-            x, y, theta, q, v_x, v_y, omega = _unpack_state(
-                self._state_port.Eval(context))
+            x, y, theta, q, v_x, v_y, omega = _unpack_state(self._state_port.Eval(context))
             a_x = -c.k_v * v_x - c.k_p * (x - c.x_ref)
             a_y = -c.k_v_alt * v_y - c.k_p_alt * (y - c.y_ref)
             return a_x, a_y, theta, omega
@@ -650,15 +642,13 @@ def PlanarHelicopterController_(T):
         def _calc_lift_force(self, context, output: BasicVector_[T]):
             a_x, a_y, _, _ = self._desired_acceleration(context)
             g = self._params.g
-            output.SetAtIndex(0, self._params.m_total
-                              * sqrt(a_x * a_x + (g + a_y) * (g + a_y)))
+            output.SetAtIndex(0, self._params.m_total * sqrt(a_x * a_x + (g + a_y) * (g + a_y)))
 
         def _calc_torque(self, context, output: BasicVector_[T]):
             c = self._controller_params
             a_x, a_y, theta, omega = self._desired_acceleration(context)
             omega_d = c.k_theta * (self._theta_d(a_x, a_y) - theta)
-            output.SetAtIndex(
-                0, self._params.I_h_zz * c.k_omega * (omega_d - omega))
+            output.SetAtIndex(0, self._params.I_h_zz * c.k_omega * (omega_d - omega))
 
         def _calc_desired_attitude(self, context, output: BasicVector_[T]):
             a_x, a_y, _, _ = self._desired_acceleration(context)
@@ -702,33 +692,29 @@ def PlanarArmController_(T):
         inputs.
         """
 
-        def _construct(self, controller_params: PlanarControllerParams,
-                       converter=None):
+        def _construct(self, controller_params: PlanarControllerParams, converter=None):
             LeafSystem_[T].__init__(self, converter)
             controller_params.validate()
             self._controller_params = controller_params
-            self._state_port = self.DeclareVectorInputPort(
-                "state", len(PLANAR_STATE_NAMES))
+            self._state_port = self.DeclareVectorInputPort("state", len(PLANAR_STATE_NAMES))
             only_state = {self._state_port.ticket()}
             self._arm_rate_port = self.DeclareVectorOutputPort(
-                "arm_rate", 1, self._calc_arm_rate,
-                prerequisites_of_calc=only_state)
+                "arm_rate", 1, self._calc_arm_rate, prerequisites_of_calc=only_state
+            )
             self._arm_acceleration_bias_port = self.DeclareVectorOutputPort(
-                "arm_acceleration_bias", 1, self._calc_arm_acceleration_bias,
-                prerequisites_of_calc=only_state)
+                "arm_acceleration_bias", 1, self._calc_arm_acceleration_bias, prerequisites_of_calc=only_state
+            )
             self._arm_acceleration_gain_port = self.DeclareVectorOutputPort(
-                "arm_acceleration_gain", 1, self._calc_arm_acceleration_gain,
-                prerequisites_of_calc=only_state)
+                "arm_acceleration_gain", 1, self._calc_arm_acceleration_gain, prerequisites_of_calc=only_state
+            )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._controller_params,
-                            converter=converter)
+            Impl._construct(self, other._controller_params, converter=converter)
 
         def _rate(self, context):
             """(u, omega) from the state; u = 0 when holding."""
             c = self._controller_params
-            x, y, theta, q, v_x, v_y, omega = _unpack_state(
-                self._state_port.Eval(context))
+            x, y, theta, q, v_x, v_y, omega = _unpack_state(self._state_port.Eval(context))
             if c.arm_mode == "hold":
                 return T(0.0), omega
             u = c.k_arm * (-theta - q)
@@ -739,8 +725,7 @@ def PlanarArmController_(T):
         def _calc_arm_rate(self, context, output: BasicVector_[T]):
             output.SetAtIndex(0, self._rate(context)[0])
 
-        def _calc_arm_acceleration_bias(self, context,
-                                        output: BasicVector_[T]):
+        def _calc_arm_acceleration_bias(self, context, output: BasicVector_[T]):
             c = self._controller_params
             if c.arm_mode == "hold":
                 output.SetAtIndex(0, T(0.0))
@@ -748,8 +733,7 @@ def PlanarArmController_(T):
             u, omega = self._rate(context)
             output.SetAtIndex(0, -c.k_arm * (omega + u))
 
-        def _calc_arm_acceleration_gain(self, context,
-                                        output: BasicVector_[T]):
+        def _calc_arm_acceleration_gain(self, context, output: BasicVector_[T]):
             c = self._controller_params
             feedforward = c.arm_mode == "point_down" and c.arm_rate_feedforward
             output.SetAtIndex(0, T(-1.0 if feedforward else 0.0))
@@ -760,9 +744,9 @@ def PlanarArmController_(T):
 PlanarArmController = PlanarArmController_[None]
 
 
-def make_planar_diagram(params: PlanarParams | None = None,
-                        controller_params: PlanarControllerParams | None = None
-                        ) -> Diagram:
+def make_planar_diagram(
+    params: PlanarParams | None = None, controller_params: PlanarControllerParams | None = None
+) -> Diagram:
     """The closed loop of sec. II: plant + independent helicopter
     controller + ideal arm controller + the energy integrator
     ``H = integral of F_int v_x dt`` (eq. 7). ``params.dynamics`` picks
@@ -777,34 +761,26 @@ def make_planar_diagram(params: PlanarParams | None = None,
     continuous and scalar-convertible, so ``Linearize`` works on it.
     """
     params = PlanarParams() if params is None else params
-    controller_params = (PlanarControllerParams()
-                         if controller_params is None else controller_params)
+    controller_params = PlanarControllerParams() if controller_params is None else controller_params
     builder = DiagramBuilder()
     plant = builder.AddNamedSystem("planar.plant", PlanarHelicopterArm(params))
-    heli = builder.AddNamedSystem(
-        "planar.helicopter_controller",
-        PlanarHelicopterController(params, controller_params))
-    arm = builder.AddNamedSystem(
-        "planar.arm_controller", PlanarArmController(controller_params))
+    heli = builder.AddNamedSystem("planar.helicopter_controller", PlanarHelicopterController(params, controller_params))
+    arm = builder.AddNamedSystem("planar.arm_controller", PlanarArmController(controller_params))
     energy = builder.AddNamedSystem("planar.energy", Integrator(1))
 
     state = plant.GetOutputPort("state")
     builder.Connect(state, heli.GetInputPort("state"))
     builder.Connect(state, arm.GetInputPort("state"))
-    builder.Connect(heli.GetOutputPort("lift_force"),
-                    plant.GetInputPort("lift_force"))
-    builder.Connect(heli.GetOutputPort("torque"),
-                    plant.GetInputPort("torque"))
-    builder.Connect(arm.GetOutputPort("arm_rate"),
-                    plant.GetInputPort("arm_rate"))
+    builder.Connect(heli.GetOutputPort("lift_force"), plant.GetInputPort("lift_force"))
+    builder.Connect(heli.GetOutputPort("torque"), plant.GetInputPort("torque"))
+    builder.Connect(arm.GetOutputPort("arm_rate"), plant.GetInputPort("arm_rate"))
     if params.dynamics == "exact":
         for name in ("arm_acceleration_bias", "arm_acceleration_gain"):
             builder.Connect(arm.GetOutputPort(name), plant.GetInputPort(name))
     builder.Connect(plant.GetOutputPort("power"), energy.get_input_port())
 
     builder.ExportOutput(state, "state")
-    builder.ExportOutput(plant.GetOutputPort("interaction_force"),
-                         "interaction_force")
+    builder.ExportOutput(plant.GetOutputPort("interaction_force"), "interaction_force")
     builder.ExportOutput(plant.GetOutputPort("power"), "power")
     builder.ExportOutput(energy.get_output_port(), "energy")
     for name in ("lift_force", "torque", "desired_attitude"):
@@ -819,8 +795,7 @@ def make_planar_diagram(params: PlanarParams | None = None,
 COMPILED_OUTPUTS = ("interaction_force", "power", "desired_attitude")
 
 
-def compile_planar_loop(params: PlanarParams | None = None,
-                        controller_params: PlanarControllerParams | None = None):
+def compile_planar_loop(params: PlanarParams | None = None, controller_params: PlanarControllerParams | None = None):
     """make_planar_diagram's closed loop as one Drake ``SymbolicVectorSystem``: the
     diagram converted with ``ToSymbolic`` and evaluated once on symbolic states, so its
     derivatives and outputs are expressions evaluated in C++, without a Python
@@ -838,8 +813,9 @@ def compile_planar_loop(params: PlanarParams | None = None,
     context.SetContinuousState([Expression(v) for v in x])
     dynamics = symbolic.EvalTimeDerivatives(context).CopyToVector()
     outputs = [symbolic.GetOutputPort(name).Eval(context)[0] for name in COMPILED_OUTPUTS]
-    return SymbolicVectorSystem(state=x, dynamics=dynamics,
-                                output=np.concatenate([[Expression(v) for v in x], outputs]))
+    return SymbolicVectorSystem(
+        state=x, dynamics=dynamics, output=np.concatenate([[Expression(v) for v in x], outputs])
+    )
 
 
 # Integration settings of simulate_energy_flow: Drake's adaptive RK3 with
@@ -883,8 +859,10 @@ def _energy_flow_diagram(params, controller_params, log_period: float, compiled:
         loggers = {"outputs": LogVectorOutput(loop.get_output_port(), builder, log_period)}
     else:
         loop = builder.AddNamedSystem("planar", make_planar_diagram(params, controller_params))
-        loggers = {name: LogVectorOutput(loop.GetOutputPort(name), builder, log_period)
-                   for name in ("state", "interaction_force", "power", "energy")}
+        loggers = {
+            name: LogVectorOutput(loop.GetOutputPort(name), builder, log_period)
+            for name in ("state", "interaction_force", "power", "energy")
+        }
     for name, logger in loggers.items():
         logger.set_name(f"log.{name}")
     diagram = builder.Build()
@@ -898,23 +876,30 @@ def _read_energy_logs(loggers, context, compiled: bool):
     if compiled:
         log = loggers["outputs"].FindLog(context)
         data = log.data()
-        return (log.sample_times().copy(), data[:n].T.copy(), data[n].copy(), data[n + 1].copy(),
-                data[n + 2].copy())
+        return (log.sample_times().copy(), data[:n].T.copy(), data[n].copy(), data[n + 1].copy(), data[n + 2].copy())
     logs = {name: logger.FindLog(context) for name, logger in loggers.items()}
-    return (logs["state"].sample_times().copy(), logs["state"].data().T.copy(), logs["energy"].data()[0].copy(),
-            logs["interaction_force"].data()[0].copy(), logs["power"].data()[0].copy())
+    return (
+        logs["state"].sample_times().copy(),
+        logs["state"].data().T.copy(),
+        logs["energy"].data()[0].copy(),
+        logs["interaction_force"].data()[0].copy(),
+        logs["power"].data()[0].copy(),
+    )
 
 
-def simulate_energy_flow(params: PlanarParams | None,
-                         controller_params: PlanarControllerParams | None,
-                         x0, duration: float, *,
-                         accuracy: float = ENERGY_FLOW_ACCURACY,
-                         max_step_size: float = ENERGY_FLOW_MAX_STEP,
-                         log_period: float = ENERGY_FLOW_LOG_PERIOD,
-                         max_tilt: float | None = None,
-                         max_steps: int | None = None,
-                         compiled: bool = True,
-                         ) -> EnergyFlowResult:
+def simulate_energy_flow(
+    params: PlanarParams | None,
+    controller_params: PlanarControllerParams | None,
+    x0,
+    duration: float,
+    *,
+    accuracy: float = ENERGY_FLOW_ACCURACY,
+    max_step_size: float = ENERGY_FLOW_MAX_STEP,
+    log_period: float = ENERGY_FLOW_LOG_PERIOD,
+    max_tilt: float | None = None,
+    max_steps: int | None = None,
+    compiled: bool = True,
+) -> EnergyFlowResult:
     """Simulates make_planar_diagram from the plant state ``x0`` (7,
     PLANAR_STATE_NAMES; H starts at 0) for ``duration`` s and logs the
     state, F_int, the power and H (eq. 7) every ``log_period`` s. Drake's
@@ -929,19 +914,19 @@ def simulate_energy_flow(params: PlanarParams | None,
     ``compiled`` (default): simulate compile_planar_loop's C++ system; else the diagram
     of Python systems (the same equations; tests/test_planar.py compares the two)."""
     params = PlanarParams() if params is None else params
-    controller_params = (PlanarControllerParams()
-                         if controller_params is None else controller_params)
+    controller_params = PlanarControllerParams() if controller_params is None else controller_params
     x0 = np.asarray(x0, dtype=float).reshape(-1)
     if x0.shape != (len(PLANAR_STATE_NAMES),):
-        raise ConfigError(
-            f"x0: must have {len(PLANAR_STATE_NAMES)} entries "
-            f"{PLANAR_STATE_NAMES}, got shape {x0.shape}")
+        raise ConfigError(f"x0: must have {len(PLANAR_STATE_NAMES)} entries {PLANAR_STATE_NAMES}, got shape {x0.shape}")
     _require_positive("simulate_energy_flow", "duration", duration)
     diagram, loop, loggers = _energy_flow_diagram(params, controller_params, log_period, compiled)
     simulator = Simulator(diagram)
-    ApplySimulatorConfig(SimulatorConfig(
-        integration_scheme="runge_kutta3", max_step_size=max_step_size,
-        accuracy=accuracy, use_error_control=True), simulator)
+    ApplySimulatorConfig(
+        SimulatorConfig(
+            integration_scheme="runge_kutta3", max_step_size=max_step_size, accuracy=accuracy, use_error_control=True
+        ),
+        simulator,
+    )
     context = simulator.get_mutable_context()
     if compiled:
         loop.GetMyMutableContextFromRoot(context).SetContinuousState(np.r_[x0, 0.0])
@@ -949,8 +934,7 @@ def simulate_energy_flow(params: PlanarParams | None,
         plant = loop.GetSubsystemByName("planar.plant")
         plant.GetMyMutableContextFromRoot(context).SetContinuousState(x0)
         energy = loop.GetSubsystemByName("planar.energy")
-        energy.set_integral_value(
-            energy.GetMyMutableContextFromRoot(context), [0.0])
+        energy.set_integral_value(energy.GetMyMutableContextFromRoot(context), [0.0])
     if max_tilt is not None or max_steps is not None:
         simulator.set_monitor(_divergence_monitor(diagram, loop, max_tilt, max_steps, compiled))
     simulator.Initialize()
@@ -962,8 +946,13 @@ def simulate_energy_flow(params: PlanarParams | None,
     time, states, energy_J, interaction, power = _read_energy_logs(loggers, context, compiled)
     v_max = abs(float(x0[state_index("v_x")]))
     return EnergyFlowResult(
-        divergence=divergence, time=time, states=states, interaction_force=interaction,
-        power=power, energy=energy_J, dynamics=params.dynamics,
+        divergence=divergence,
+        time=time,
+        states=states,
+        interaction_force=interaction,
+        power=power,
+        energy=energy_J,
+        dynamics=params.dynamics,
         v_max=v_max,
         k_v=controller_params.k_v,
         k_v_bound=(kv_bound(params.g, v_max) if v_max > 0.0 else math.inf),
@@ -985,6 +974,7 @@ def _divergence_monitor(diagram, loop, max_tilt, max_steps, compiled):
 
         def desired_theta(loop_context):
             return desired_attitude.Eval(loop_context)[0]
+
     steps = [0]
 
     def monitor(root_context):

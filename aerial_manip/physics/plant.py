@@ -14,7 +14,7 @@ from __future__ import annotations
 import copy
 import logging
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cache, cached_property
 from pathlib import Path
 
 import numpy as np
@@ -45,13 +45,14 @@ def _drop_continuous_joint_limit_warning(record: logging.LogRecord) -> bool:
 
 
 logging.getLogger("drake").addFilter(_drop_continuous_joint_limit_warning)
-AIRFRAME_URLS = {
-    "main_tail": "package://aerial_manip/airframes/main_tail.sdf",
-    "flettner": "package://aerial_manip/airframes/flettner.sdf",
+# The models, as paths inside the Drake package ``aerial_manip`` (models/).
+AIRFRAME_MODELS = {
+    "main_tail": "airframes/main_tail.sdf",
+    "flettner": "airframes/flettner.sdf",
 }
-ARM_URL = "package://aerial_manip/lwr/lwr.sdf"
-GRIPPER_URL = "package://aerial_manip/lwr/gripper.sdf"
-SCENE_URL = "package://aerial_manip/scene/pole_scene.sdf"
+ARM_MODEL = "lwr/lwr.sdf"
+GRIPPER_MODEL = "lwr/gripper.sdf"
+SCENE_MODEL = "scene/pole_scene.sdf"
 ARM_JOINT_NAMES = tuple(f"lwr_joint_{i}" for i in range(1, 8))
 ARM_LINK_NAMES = tuple(f"lwr_link_{i}" for i in range(0, 8))
 
@@ -72,6 +73,22 @@ def resource_dir(name: str, installed_name: str | None = None) -> Path:
 def models_dir() -> Path:
     """The Drake package ``aerial_manip`` (folder holding ``package.xml``)."""
     return resource_dir("models")
+
+
+@cache
+def model_text(path: str) -> str:
+    """The SDFormat text of the model at PATH inside ``models/``, read once per process.
+
+    Parsing from a string costs ~1 ms; Drake's file parse of the same text ~38 ms (AMD EPYC),
+    and every hover, mission and AutoDiff plant parses four models. The models reference no
+    file (no ``<uri>``, no ``<include>``), so nothing resolves relative to the file's folder."""
+    return (models_dir() / path).read_text()
+
+
+def add_model(parser: Parser, path: str) -> ModelInstanceIndex:
+    """Adds the one model at PATH inside ``models/`` to the parser's plant."""
+    (instance,) = parser.AddModelsFromString(model_text(path), "sdf")
+    return instance
 
 
 def make_parser(plant: MultibodyPlant) -> Parser:
@@ -121,8 +138,9 @@ class AerialManipulator:
         """The pole's grasp point in W with the pole in its fixing (slide at 0), m."""
         if self.scene is None:
             raise ValueError("grasp_point_W: the plant has no pole scene (scenario.scene.enabled)")
-        return self.plant.CalcRelativeTransform(self.default_context, self.plant.world_frame(),
-                                                self.plant.GetFrameByName("grasp_point", self.scene)).translation()
+        return self.plant.CalcRelativeTransform(
+            self.default_context, self.plant.world_frame(), self.plant.GetFrameByName("grasp_point", self.scene)
+        ).translation()
 
     def arm_mass(self, context=None) -> float:
         """Mass of everything on the child side of the F/T sensor (arm, gripper, payload), kg."""
@@ -144,19 +162,20 @@ class AerialManipulator:
         return plant.CalcCenterOfMassPositionInWorld(context, self.arm_and_gripper_instances())
 
 
-def _add_payload(plant: MultibodyPlant, name: str, payload: RigidPayload, frame: Frame,
-                 instance: ModelInstanceIndex) -> None:
+def _add_payload(
+    plant: MultibodyPlant, name: str, payload: RigidPayload, frame: Frame, instance: ModelInstanceIndex
+) -> None:
     if payload.mass_kg == 0.0:
         return
     ixx, iyy, izz, ixy, ixz, iyz = payload.inertia_kg_m2
     inertia = SpatialInertia.MakeFromCentralInertia(
-        payload.mass_kg, np.zeros(3), RotationalInertia(ixx, iyy, izz, ixy, ixz, iyz))
+        payload.mass_kg, np.zeros(3), RotationalInertia(ixx, iyy, izz, ixy, ixz, iyz)
+    )
     body = plant.AddRigidBody(name, instance, inertia)
     plant.WeldFrames(frame, body.body_frame(), RigidTransform(np.asarray(payload.p_com_m)))
 
 
-def add_aerial_manipulator(builder: DiagramBuilder, scenario: Scenario, *,
-                           time_step: float = 0.0) -> AerialManipulator:
+def add_aerial_manipulator(builder: DiagramBuilder, scenario: Scenario, *, time_step: float = 0.0) -> AerialManipulator:
     """Adds the plant and its SceneGraph to ``builder``: continuous (``time_step`` 0, every
     analysis diagram) or discrete with period ``time_step`` (s; a simulation's plant).
 
@@ -192,15 +211,15 @@ def _populate(plant: MultibodyPlant, scene_graph, scenario: Scenario) -> AerialM
     scenario.validate()
     parser = make_parser(plant)
 
-    (airframe,) = parser.AddModels(url=AIRFRAME_URLS[scenario.airframe.name])
+    airframe = add_model(parser, AIRFRAME_MODELS[scenario.airframe.name])
     fuselage = plant.GetBodyByName("fuselage", airframe)
     frame_m = plant.GetFrameByName("m", airframe)
-    (arm,) = parser.AddModels(url=ARM_URL)
+    arm = add_model(parser, ARM_MODEL)
     ft_weld = plant.WeldFrames(frame_m, plant.GetFrameByName("lwr_link_0", arm))
     gripper = None
     frame_E = plant.GetFrameByName("lwr_flange", arm)
     if scenario.arm.gripper:
-        (gripper,) = parser.AddModels(url=GRIPPER_URL)
+        gripper = add_model(parser, GRIPPER_MODEL)
         plant.WeldFrames(frame_E, plant.GetFrameByName("gripper_body", gripper))
         frame_E = plant.GetFrameByName("tcp", gripper)
         _add_payload(plant, "gripper_payload", scenario.arm.payload, frame_E, gripper)
@@ -209,9 +228,12 @@ def _populate(plant: MultibodyPlant, scene_graph, scenario: Scenario) -> AerialM
     scene = None
     pole_slide = None
     if scenario.scene.enabled:
-        (scene,) = parser.AddModels(url=SCENE_URL)
-        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("fixing", scene),
-                         RigidTransform(np.asarray(scenario.scene.p_WFixing_m)))
+        scene = add_model(parser, SCENE_MODEL)
+        plant.WeldFrames(
+            plant.world_frame(),
+            plant.GetFrameByName("fixing", scene),
+            RigidTransform(np.asarray(scenario.scene.p_WFixing_m)),
+        )
         pole_slide = plant.GetJointByName("pole_slide", scene)
 
     floating_joint = None
@@ -219,7 +241,8 @@ def _populate(plant: MultibodyPlant, scene_graph, scenario: Scenario) -> AerialM
         plant.WeldFrames(plant.world_frame(), fuselage.body_frame())
     else:
         floating_joint = plant.AddJoint(
-            RpyFloatingJoint("fuselage_floating", plant.world_frame(), fuselage.body_frame()))
+            RpyFloatingJoint("fuselage_floating", plant.world_frame(), fuselage.body_frame())
+        )
 
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -scenario.gravity_m_s2])
     plant.Finalize()
@@ -230,15 +253,26 @@ def _populate(plant: MultibodyPlant, scene_graph, scenario: Scenario) -> AerialM
     for joint, angle in zip(arm_joints, q0):
         joint.set_default_angle(angle)
     return AerialManipulator(
-        plant=plant, scene_graph=scene_graph, airframe=airframe, arm=arm, gripper=gripper,
-        scene=scene, fuselage=fuselage, floating_joint=floating_joint, ft_weld=ft_weld,
-        frame_m=frame_m, frame_E=frame_E, arm_joints=arm_joints,
+        plant=plant,
+        scene_graph=scene_graph,
+        airframe=airframe,
+        arm=arm,
+        gripper=gripper,
+        scene=scene,
+        fuselage=fuselage,
+        floating_joint=floating_joint,
+        ft_weld=ft_weld,
+        frame_m=frame_m,
+        frame_E=frame_E,
+        arm_joints=arm_joints,
         arm_bodies=tuple(plant.GetBodyByName(name, arm) for name in ARM_LINK_NAMES),
-        pole_slide=pole_slide)
+        pole_slide=pole_slide,
+    )
 
 
-def scaled_spatial_inertia(default: SpatialInertia, mass_factor: float, com_factor: float,
-                           inertia_factor: float, com_offset_m=(0.0, 0.0, 0.0)) -> SpatialInertia:
+def scaled_spatial_inertia(
+    default: SpatialInertia, mass_factor: float, com_factor: float, inertia_factor: float, com_offset_m=(0.0, 0.0, 0.0)
+) -> SpatialInertia:
     """``default`` with its mass, its CoM position (from the body origin) and its central
     inertia each multiplied by a factor, and then its CoM moved by ``com_offset_m`` (m, in
     the body frame). The factor leaves a CoM at the body origin where it is (the
@@ -249,16 +283,21 @@ def scaled_spatial_inertia(default: SpatialInertia, mass_factor: float, com_fact
     I_central = I_origin - mass * (p_com @ p_com * np.eye(3) - np.outer(p_com, p_com))
     I_new = inertia_factor * I_central
     return SpatialInertia.MakeFromCentralInertia(
-        mass * mass_factor, p_com * com_factor + np.asarray(com_offset_m, float),
-        RotationalInertia(I_new[0, 0], I_new[1, 1], I_new[2, 2], I_new[0, 1], I_new[0, 2], I_new[1, 2]))
+        mass * mass_factor,
+        p_com * com_factor + np.asarray(com_offset_m, float),
+        RotationalInertia(I_new[0, 0], I_new[1, 1], I_new[2, 2], I_new[0, 1], I_new[0, 2], I_new[1, 2]),
+    )
 
 
 def perturbed_bodies(am: AerialManipulator) -> list:
     """The bodies a model error acts on: the airframe's, the arm's and the gripper's (in
     index order)."""
     plant = am.plant
-    return [plant.get_body(index) for instance in [am.airframe] + am.arm_and_gripper_instances()
-            for index in plant.GetBodyIndices(instance)]
+    return [
+        plant.get_body(index)
+        for instance in [am.airframe] + am.arm_and_gripper_instances()
+        for index in plant.GetBodyIndices(instance)
+    ]
 
 
 def draw_inertial_errors(am: AerialManipulator, rng: np.random.Generator, level: float) -> dict[str, list[float]]:
@@ -267,20 +306,30 @@ def draw_inertial_errors(am: AerialManipulator, rng: np.random.Generator, level:
     return {body.name(): (1.0 + rng.uniform(-level, level, size=3)).tolist() for body in perturbed_bodies(am)}
 
 
-def apply_inertial_errors(am: AerialManipulator, plant_context, errors: dict[str, list[float]],
-                          fuselage_com_offset_H_m=(0.0, 0.0, 0.0)) -> None:
+def apply_inertial_errors(
+    am: AerialManipulator, plant_context, errors: dict[str, list[float]], fuselage_com_offset_H_m=(0.0, 0.0, 0.0)
+) -> None:
     """Writes the bodies' defaults scaled by ``errors`` (draw_inertial_errors) into
     ``plant_context`` (the truth; a controller's nominal model keeps the defaults), the
     fuselage's CoM moved by ``fuselage_com_offset_H_m`` (m, in H: an absolute CoG error,
     which moves the whole system's CoG off the rotor shaft by m_fuselage/m_total of it)."""
     for body in perturbed_bodies(am):
         offset = fuselage_com_offset_H_m if body.index() == am.fuselage.index() else (0.0, 0.0, 0.0)
-        body.SetSpatialInertiaInBodyFrame(plant_context, scaled_spatial_inertia(
-            body.default_spatial_inertia(), *errors.get(body.name(), (1.0, 1.0, 1.0)), com_offset_m=offset))
+        body.SetSpatialInertiaInBodyFrame(
+            plant_context,
+            scaled_spatial_inertia(
+                body.default_spatial_inertia(), *errors.get(body.name(), (1.0, 1.0, 1.0)), com_offset_m=offset
+            ),
+        )
 
 
-def perturb_inertial_parameters(am: AerialManipulator, plant_context, rng: np.random.Generator,
-                                level: float, fuselage_com_offset_H_m=(0.0, 0.0, 0.0)) -> None:
+def perturb_inertial_parameters(
+    am: AerialManipulator,
+    plant_context,
+    rng: np.random.Generator,
+    level: float,
+    fuselage_com_offset_H_m=(0.0, 0.0, 0.0),
+) -> None:
     """Model error: every airframe, arm and gripper body's mass, CoM and central inertia
     scaled in ``plant_context`` by independent factors uniform in [1 − level, 1 + level];
     the fuselage's CoM moved by ``fuselage_com_offset_H_m`` (m, in H)."""
@@ -292,5 +341,5 @@ def _check_initial_arm_pose(q0, joints) -> None:
         low, high = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
         if not low <= angle <= high:
             raise ConfigError(
-                f"arm.q0_rad[{i}]: {angle:.4f} rad is outside {joint.name()}'s limits "
-                f"[{low:.4f}, {high:.4f}] rad")
+                f"arm.q0_rad[{i}]: {angle:.4f} rad is outside {joint.name()}'s limits [{low:.4f}, {high:.4f}] rad"
+            )

@@ -14,14 +14,13 @@ import pydrake.math as drake_math
 from numba import njit
 from pydrake.common.cpp_param import List
 from pydrake.common.value import Value
-from pydrake.multibody.math import SpatialForce_
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
-from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from aerial_manip.core.config import RotorConfig
 from aerial_manip.core.frames import FUSELAGE_STATE_SIZE, body_rates, skew
+from aerial_manip.physics.applied_wrench import AppliedWrench
 from aerial_manip.physics.faults import FaultWindow
 
 
@@ -74,8 +73,7 @@ def rotor_layout(am, rotor: RotorConfig) -> RotorLayout:
     context = plant.CreateDefaultContext()
 
     def pose(name):
-        X = plant.CalcRelativeTransform(
-            context, am.fuselage.body_frame(), plant.GetFrameByName(name, am.airframe))
+        X = plant.CalcRelativeTransform(context, am.fuselage.body_frame(), plant.GetFrameByName(name, am.airframe))
         return X.translation(), X.rotation().matrix()
 
     # The hub frames name the airframe (models/README.md §5.3).
@@ -162,7 +160,7 @@ class RotorLimits:
         thrust = blades.max_thrust_N(rho, rotor.max_blade_loading)
         rotors = len(layout.lift_rotors)
         power = drive.installed_power_W * drive.lift_rotor_power_fraction
-        root = np.sqrt(2.0 * rho * np.pi * blades.radius_m ** 2)
+        root = np.sqrt(2.0 * rho * np.pi * blades.radius_m**2)
         power_thrust = float((power / rotors * rotor.figure_of_merit * root) ** (2.0 / 3.0))
         if layout.tail is None:
             tail = None
@@ -171,21 +169,28 @@ class RotorLimits:
             arm = abs(float(np.cross(p_tail, a_tail)[2]))
             tail = drive.tail_rotor_max_thrust_N(rho, rotor.max_blade_loading) * arm
         return RotorLimits(
-            max_thrust_per_rotor_N=thrust, stall_lift_N=thrust / layout.thrust_per_lift,
-            available_power_W=power, power_thrust_per_rotor_N=power_thrust,
+            max_thrust_per_rotor_N=thrust,
+            stall_lift_N=thrust / layout.thrust_per_lift,
+            available_power_W=power,
+            power_thrust_per_rotor_N=power_thrust,
             power_lift_N=power_thrust / layout.thrust_per_lift,
             max_lift_N=min(thrust, power_thrust) / layout.thrust_per_lift,
             max_hub_torque_N_m=rotors * blades.max_hub_moment_N_m(rotor.max_flap_angle_rad),
-            max_flap_angle_rad=rotor.max_flap_angle_rad, max_tail_torque_N_m=tail,
+            max_flap_angle_rad=rotor.max_flap_angle_rad,
+            max_tail_torque_N_m=tail,
             torque_coefficient=float(1.0 / (rotor.figure_of_merit * root * blades.speed_rad_s)),
             anti_torque_sign=0.0 if (tail is None or rotor.drag_torque) else float(rotor.spin_direction),
-            shaft_z=float(np.mean([n_H[2] for _, n_H, _ in layout.lift_rotors])))
+            shaft_z=float(np.mean([n_H[2] for _, n_H, _ in layout.lift_rotors])),
+        )
 
     def drag_torque_N_m(self, thrust):
         """Q(T) = P(T)/Ω of one lift rotor at ``thrust`` N (any scalar type), N m."""
         thrust = maximum(thrust, _THRUST_FLOOR_N)
-        return self.torque_coefficient * thrust * drake_math.sqrt(thrust) if not isinstance(thrust, float) \
-            else self.torque_coefficient * thrust ** 1.5
+        return (
+            self.torque_coefficient * thrust * drake_math.sqrt(thrust)
+            if not isinstance(thrust, float)
+            else self.torque_coefficient * thrust**1.5
+        )
 
     def yaw_torque_bounds(self, thrust, scale: float = 1.0):
         """(lowest, highest) yaw torque command, N m about z_H, at ``thrust`` N per lift rotor
@@ -236,7 +241,7 @@ def saturate_norm(vector, limit):
 def drag_torque(rotor: RotorConfig, thrust):
     """Momentum-theory drag torque of a rotor giving ``thrust`` N: P/(FM Ω), N m
     (``rotor`` resolved: radius and speed set)."""
-    area = np.pi * rotor.radius_m ** 2
+    area = np.pi * rotor.radius_m**2
     induced_power = thrust * np.sqrt(thrust / (2.0 * rotor.air_density_kg_m3 * area))
     return induced_power / (rotor.figure_of_merit * rotor.speed_rad_s)
 
@@ -255,8 +260,9 @@ def add_drag_and_damping(wrench, layout: RotorLayout, rotor: RotorConfig, thrust
     return wrench
 
 
-def lumped_rotor_wrench(wrench_per_state, h_H, drag_axis_H, drag_coefficient, rotational_damping,
-                        translational_damping, x, s, hub_limit):
+def lumped_rotor_wrench(
+    wrench_per_state, h_H, drag_axis_H, drag_coefficient, rotational_damping, translational_damping, x, s, hub_limit
+):
     """The lumped rotor's wrench on the fuselage: ([τ; f] about Ho in H, the same in W),
     from the generated state ``x`` [lift, τx, τy, τz] and the fuselage state ``s``
     [rpy, p_WH, w_WH_W, v_WH_W]: ``wrench_per_state @ x`` (6×4), the gyroscopic
@@ -275,9 +281,13 @@ def lumped_rotor_wrench(wrench_per_state, h_H, drag_axis_H, drag_coefficient, ro
     Expression) and compiled with numba for float (``_LUMPED_ROTOR_WRENCH_FLOAT``): the
     1 kHz step pays one call instead of a dozen small NumPy operations."""
     sr, cr, sp, cp, sy, cy = np.sin(s[0]), np.cos(s[0]), np.sin(s[1]), np.cos(s[1]), np.sin(s[2]), np.cos(s[2])
-    R = np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                  [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                  [-sp, cp * sr, cp * cr]])
+    R = np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
     w_H = R[0] * 0.0  # 3 zeros of the scalar type
     v_H = R[0] * 0.0
     for i in range(3):
@@ -285,8 +295,12 @@ def lumped_rotor_wrench(wrench_per_state, h_H, drag_axis_H, drag_coefficient, ro
         v_H[i] = R[0, i] * s[9] + R[1, i] * s[10] + R[2, i] * s[11]
     wrench = np.concatenate((w_H, w_H)) * 0.0
     for i in range(6):
-        wrench[i] = (wrench_per_state[i, 0] * x[0] + wrench_per_state[i, 1] * x[1]
-                     + wrench_per_state[i, 2] * x[2] + wrench_per_state[i, 3] * x[3])
+        wrench[i] = (
+            wrench_per_state[i, 0] * x[0]
+            + wrench_per_state[i, 1] * x[1]
+            + wrench_per_state[i, 2] * x[2]
+            + wrench_per_state[i, 3] * x[3]
+        )
     # −ω × h: its roll/pitch part with the hub torques through the hubs, within the limit.
     hub_x = x[1] - (w_H[1] * h_H[2] - w_H[2] * h_H[1])
     hub_y = x[2] - (w_H[2] * h_H[0] - w_H[0] * h_H[2])
@@ -312,24 +326,6 @@ def lumped_rotor_wrench(wrench_per_state, h_H, drag_axis_H, drag_coefficient, ro
 
 
 _LUMPED_ROTOR_WRENCH_FLOAT = njit(cache=True)(lumped_rotor_wrench)
-
-
-def wrench_on_body(applied_force_type, spatial_force_type, body_index, wrench_H, R_WH):
-    """The ExternallyAppliedSpatialForce (of the scalar type of ``applied_force_type``) that
-    applies the wrench ``wrench_H`` = [τ; f] (N m, N; in H, about the body origin) to the
-    body ``body_index``, re-expressed in W with ``R_WH``."""
-    return wrench_W_on_body(applied_force_type, spatial_force_type, body_index,
-                            np.concatenate([R_WH @ wrench_H[:3], R_WH @ wrench_H[3:]]))
-
-
-def wrench_W_on_body(applied_force_type, spatial_force_type, body_index, wrench_W):
-    """The same for a wrench ``wrench_W`` = [τ; f] already expressed in W (about the body
-    origin)."""
-    force = applied_force_type()
-    force.body_index = body_index
-    force.p_BoBq_B = np.zeros(3)
-    force.F_Bq_W = spatial_force_type(tau=wrench_W[:3], f=wrench_W[3:])
-    return force
 
 
 @TemplateSystem.define("RotorDynamics_")
@@ -379,8 +375,14 @@ def RotorDynamics_(T):
             - saturation
         """
 
-        def _construct(self, layout: RotorLayout, rotor: RotorConfig, time_step: float = 0.0,
-                       limit_windows: tuple[FaultWindow, ...] = (), converter=None):
+        def _construct(
+            self,
+            layout: RotorLayout,
+            rotor: RotorConfig,
+            time_step: float = 0.0,
+            limit_windows: tuple[FaultWindow, ...] = (),
+            converter=None,
+        ):
             LeafSystem_[T].__init__(self, converter)
             self._layout = layout
             self._time_step = float(time_step)
@@ -392,12 +394,19 @@ def RotorDynamics_(T):
             self._wrench_per_state = self._linear_wrench_map()
             self._wrench_coefficients = self._option_coefficients()
             self._wrench = _LUMPED_ROTOR_WRENCH_FLOAT if T is float else lumped_rotor_wrench
-            # Template lookups cost ~5 µs each; the force is built at every stage.
-            self._AppliedForce, self._SpatialForce = ExternallyAppliedSpatialForce_[T], SpatialForce_[T]
-            self._body_index = BodyIndex(layout.fuselage_body_index)
+            self._applied = AppliedWrench(T, [(layout.fuselage_body_index, np.zeros(3))])
             two_pi = 2.0 * np.pi
-            self._rates = np.array([rotor.lift_bandwidth_hz, rotor.torque_bandwidth_hz,
-                                    rotor.torque_bandwidth_hz, rotor.yaw_bandwidth_hz]) * two_pi
+            self._rates = (
+                np.array(
+                    [
+                        rotor.lift_bandwidth_hz,
+                        rotor.torque_bandwidth_hz,
+                        rotor.torque_bandwidth_hz,
+                        rotor.yaw_bandwidth_hz,
+                    ]
+                )
+                * two_pi
+            )
             self._lift_port = self.DeclareVectorInputPort("lift_command", 1)
             self._hub_port = self.DeclareVectorInputPort("hub_torque_command", 2)
             self._yaw_port = self.DeclareVectorInputPort("yaw_torque_command", 1)
@@ -405,6 +414,7 @@ def RotorDynamics_(T):
             if self._time_step > 0.0:
                 state_index = self.DeclareDiscreteState(4)
                 self._decay = np.exp(-self._rates * self._time_step)
+                self._gain = 1.0 - self._decay
                 self.DeclarePeriodicDiscreteUpdateEvent(self._time_step, 0.0, self._discrete_update)
                 state_ticket = self.xd_ticket()
             else:
@@ -414,35 +424,56 @@ def RotorDynamics_(T):
             # The hub limit in the wrench follows the fault windows' time.
             state_only = {state_ticket, self._fuselage_port.ticket(), self.time_ticket()}
             self.DeclareAbstractOutputPort(
-                "spatial_force", lambda: Value[List[ExternallyAppliedSpatialForce_[T]]]([]),
-                self._calc_spatial_force, prerequisites_of_calc=state_only)
-            self.DeclareVectorOutputPort("wrench_H", 6, self._calc_wrench_H,
-                                         prerequisites_of_calc=state_only)
+                "spatial_force",
+                lambda: Value[List[ExternallyAppliedSpatialForce_[T]]]([]),
+                self._calc_spatial_force,
+                prerequisites_of_calc=state_only,
+            )
+            self.DeclareVectorOutputPort("wrench_H", 6, self._calc_wrench_H, prerequisites_of_calc=state_only)
             self.DeclareStateOutputPort("generated", state_index)
-            self.DeclareVectorOutputPort("saturation", len(LIMIT_NAMES), self._calc_saturation,
-                                         prerequisites_of_calc={
-                                             self._lift_port.ticket(), self._hub_port.ticket(), self._yaw_port.ticket(),
-                                             state_ticket, self._fuselage_port.ticket(), self.time_ticket()})
+            self.DeclareVectorOutputPort(
+                "saturation",
+                len(LIMIT_NAMES),
+                self._calc_saturation,
+                prerequisites_of_calc={
+                    self._lift_port.ticket(),
+                    self._hub_port.ticket(),
+                    self._yaw_port.ticket(),
+                    state_ticket,
+                    self._fuselage_port.ticket(),
+                    self.time_ticket(),
+                },
+            )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._layout, other._rotor, other._time_step, other._limit_windows,
-                            converter=converter)
+            Impl._construct(
+                self, other._layout, other._rotor, other._time_step, other._limit_windows, converter=converter
+            )
 
         def _scale(self, context) -> float:
             """The factor on the limits at the context's time (fault windows), 1 without."""
             return limit_scale(self._limit_windows, context.get_time()) if self._limit_windows else 1.0
 
-        def _command(self, context):
-            """The commands [lift, τx, τy, τz], saturated (``RotorLimits``)."""
+        def _command(self, context, generated=None):
+            """The commands [lift, τx, τy, τz], saturated (``RotorLimits``); ``generated``: the
+            state, if the caller has it."""
             lift, hub = self._lift_port.Eval(context), self._hub_port.Eval(context)
             yaw = self._yaw_port.Eval(context)
-            if self.limits is not None:
-                scale = self._scale(context)
-                lift = [saturate_upper(lift[0], scale * self.limits.max_lift_N)]
-                hub = saturate_norm(hub, scale * self.limits.max_hub_torque_N_m)
-                low, high = self.limits.yaw_torque_bounds(self._thrust_per_lift * self.generated(context)[0], scale)
-                yaw = [saturate_upper(saturate_lower(yaw[0], low), high)]
-            return np.concatenate([lift, hub, yaw])
+            if self.limits is None:
+                return np.concatenate([lift, hub, yaw])
+            scale = self._scale(context)
+            x = self.generated(context) if generated is None else generated
+            low, high = self.limits.yaw_torque_bounds(self._thrust_per_lift * x[0], scale)
+            # One array of the four (a concatenation of lists costs more at every step).
+            hub = saturate_norm(hub, scale * self.limits.max_hub_torque_N_m)
+            return np.array(
+                [
+                    saturate_upper(lift[0], scale * self.limits.max_lift_N),
+                    hub[0],
+                    hub[1],
+                    saturate_upper(saturate_lower(yaw[0], low), high),
+                ]
+            )
 
         def limits_binding(self, context) -> list[str]:
             """Which limits bind in this system's ``context`` (LIMIT_NAMES, float values):
@@ -462,10 +493,12 @@ def RotorDynamics_(T):
             hub_limit = scale * limits.max_hub_torque_N_m * (1.0 - 1e-9)
             low, high = (scalar_value(v) for v in limits.yaw_torque_bounds(self._thrust_per_lift * x[0], scale))
             margin = 1e-9 * max(abs(low), abs(high), 1.0)
-            binding = dict(lift=lift >= scale * limits.stall_lift_N * (1.0 - 1e-9),
-                           hub_torque=max(float(np.linalg.norm(hub)), float(np.linalg.norm(through_hub))) >= hub_limit,
-                           power=lift >= scale * limits.power_lift_N * (1.0 - 1e-9),
-                           yaw_torque=not (low + margin < yaw < high - margin))
+            binding = dict(
+                lift=lift >= scale * limits.stall_lift_N * (1.0 - 1e-9),
+                hub_torque=max(float(np.linalg.norm(hub)), float(np.linalg.norm(through_hub))) >= hub_limit,
+                power=lift >= scale * limits.power_lift_N * (1.0 - 1e-9),
+                yaw_torque=not (low + margin < yaw < high - margin),
+            )
             return [name for name in LIMIT_NAMES if binding[name]]
 
         def _calc_saturation(self, context, output):
@@ -486,9 +519,10 @@ def RotorDynamics_(T):
                 context.SetContinuousState(np.asarray(value, float))
 
         def _discrete_update(self, context, state):
-            x = context.get_discrete_state(self._state_index).CopyToVector()
+            x = context.get_discrete_state(self._state_index).get_value()
             state.get_mutable_vector(self._state_index).SetFromVector(
-                self._decay * x + (1.0 - self._decay) * self._command(context))
+                self._decay * x + self._gain * self._command(context, x)
+            )
 
         def _linear_wrench_map(self) -> np.ndarray:
             """(6, 4): [τ; f] in H per unit of each generated state [lift, τx, τy, τz].
@@ -515,7 +549,7 @@ def RotorDynamics_(T):
                 for _, n_H, sign in self._layout.lift_rotors:
                     axis += sign * np.asarray(n_H)
                 # drag_torque(k T) = k^{3/2} drag_torque(T) for the per-rotor thrust k·lift.
-                coefficient = float(drag_torque(rotor, 1.0)) * self._thrust_per_lift ** 1.5
+                coefficient = float(drag_torque(rotor, 1.0)) * self._thrust_per_lift**1.5
             return axis, coefficient, float(rotor.rotational_damping_N_m_s), float(rotor.translational_damping_N_s_m)
 
         def quasi_steady_rate_moment_H(self, thrust: float) -> np.ndarray:
@@ -543,7 +577,7 @@ def RotorDynamics_(T):
 
         def _calc_spatial_force(self, context, output):
             _, wrench_W = self.wrenches(context)
-            output.set_value([wrench_W_on_body(self._AppliedForce, self._SpatialForce, self._body_index, wrench_W)])
+            self._applied.write(output, wrench_W)
 
     return Impl
 

@@ -112,14 +112,13 @@ from __future__ import annotations
 import numpy as np
 from pydrake.common.cpp_param import List
 from pydrake.common.value import Value
-from pydrake.multibody.math import SpatialForce_
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
-from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from aerial_manip.core.config import ConfigError, RotorConfig
 from aerial_manip.core.frames import FUSELAGE_STATE_SIZE, body_rates, cross3
+from aerial_manip.physics.applied_wrench import AppliedWrench, wrench_H_to_W
 from aerial_manip.physics.faults import FaultWindow
 from aerial_manip.physics.rotor import (
     LIMIT_NAMES,
@@ -132,7 +131,6 @@ from aerial_manip.physics.rotor import (
     saturate_norm,
     saturate_upper,
     scalar_value,
-    wrench_on_body,
 )
 
 # The quarter turn J a = z_S × a in the disc plane's (x_S, y_S) coordinates.
@@ -205,8 +203,9 @@ def FlappingRotorDynamics_(T):
             - saturation
         """
 
-        def _construct(self, layout: RotorLayout, rotor: RotorConfig, limit_windows: tuple[FaultWindow, ...] = (),
-                       converter=None):
+        def _construct(
+            self, layout: RotorLayout, rotor: RotorConfig, limit_windows: tuple[FaultWindow, ...] = (), converter=None
+        ):
             LeafSystem_[T].__init__(self, converter)
             self._layout = layout
             self._rotor = rotor.for_airframe(layout.airframe)
@@ -230,17 +229,22 @@ def FlappingRotorDynamics_(T):
                 M = tau * np.eye(2) + (sign / omega) * _J
                 K = np.eye(2) + sign * S_beta * _J
                 tilt_to_normal = np.column_stack([-y_S, x_S])
-                self._rotors.append(dict(
-                    p=np.asarray(p_H, float), n=np.asarray(n_H, float), P=np.vstack([x_S, y_S]),
-                    dn=tilt_to_normal, MinvK=np.linalg.solve(M, K), KinvM=np.linalg.solve(K, M),
-                    spring=K_hub * np.column_stack([x_S, y_S]),
-                    thrust_moment=np.array([np.cross(p_H, column) for column in tilt_to_normal.T]).T))
+                self._rotors.append(
+                    dict(
+                        p=np.asarray(p_H, float),
+                        n=np.asarray(n_H, float),
+                        P=np.vstack([x_S, y_S]),
+                        dn=tilt_to_normal,
+                        MinvK=np.linalg.solve(M, K),
+                        KinvM=np.linalg.solve(K, M),
+                        spring=K_hub * np.column_stack([x_S, y_S]),
+                        thrust_moment=np.array([np.cross(p_H, column) for column in tilt_to_normal.T]).T,
+                    )
+                )
             # Moment rows the allocation holds: roll, pitch (and yaw with two rotors).
             self._rows = [0, 1] if len(self._rotors) == 1 else [0, 1, 2]
-            self._AppliedForce, self._SpatialForce = ExternallyAppliedSpatialForce_[T], SpatialForce_[T]
-            self._body_index = BodyIndex(layout.fuselage_body_index)
-            self._lag_rates = 2.0 * np.pi * np.array([self._rotor.lift_bandwidth_hz,
-                                                      self._rotor.yaw_bandwidth_hz])
+            self._applied = AppliedWrench(T, [(layout.fuselage_body_index, np.zeros(3))])
+            self._lag_rates = 2.0 * np.pi * np.array([self._rotor.lift_bandwidth_hz, self._rotor.yaw_bandwidth_hz])
             self._lift_port = self.DeclareVectorInputPort("lift_command", 1)
             self._hub_port = self.DeclareVectorInputPort("hub_torque_command", 2)
             self._yaw_port = self.DeclareVectorInputPort("yaw_torque_command", 1)
@@ -249,17 +253,28 @@ def FlappingRotorDynamics_(T):
             self.DeclareContinuousState(2 + self._num_tilts)
             state_only = {self.xc_ticket(), self._fuselage_port.ticket()}
             self.DeclareAbstractOutputPort(
-                "spatial_force", lambda: Value[List[ExternallyAppliedSpatialForce_[T]]]([]),
-                self._calc_spatial_force, prerequisites_of_calc=state_only)
-            self.DeclareVectorOutputPort("wrench_H", 6, self._calc_wrench_H,
-                                         prerequisites_of_calc=state_only)
-            self.DeclareVectorOutputPort("generated", 4, self._calc_generated,
-                                         prerequisites_of_calc={self.xc_ticket()})
-            self.DeclareVectorOutputPort("flapping", self._num_tilts, self._calc_flapping,
-                                         prerequisites_of_calc={self.xc_ticket()})
-            self.DeclareVectorOutputPort("saturation", len(LIMIT_NAMES), self._calc_saturation, prerequisites_of_calc={
-                self.xc_ticket(), self._lift_port.ticket(), self._hub_port.ticket(), self._yaw_port.ticket(),
-                self.time_ticket()})
+                "spatial_force",
+                lambda: Value[List[ExternallyAppliedSpatialForce_[T]]]([]),
+                self._calc_spatial_force,
+                prerequisites_of_calc=state_only,
+            )
+            self.DeclareVectorOutputPort("wrench_H", 6, self._calc_wrench_H, prerequisites_of_calc=state_only)
+            self.DeclareVectorOutputPort("generated", 4, self._calc_generated, prerequisites_of_calc={self.xc_ticket()})
+            self.DeclareVectorOutputPort(
+                "flapping", self._num_tilts, self._calc_flapping, prerequisites_of_calc={self.xc_ticket()}
+            )
+            self.DeclareVectorOutputPort(
+                "saturation",
+                len(LIMIT_NAMES),
+                self._calc_saturation,
+                prerequisites_of_calc={
+                    self.xc_ticket(),
+                    self._lift_port.ticket(),
+                    self._hub_port.ticket(),
+                    self._yaw_port.ticket(),
+                    self.time_ticket(),
+                },
+            )
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._layout, other._rotor, other._limit_windows, converter=converter)
@@ -276,8 +291,9 @@ def FlappingRotorDynamics_(T):
                 return np.array([lift, yaw])
             scale = self._scale(context)
             low, high = self.limits.yaw_torque_bounds(self._thrust_per_lift * lift_state, scale)
-            return np.array([saturate_upper(lift, scale * self.limits.max_lift_N),
-                             saturate_upper(saturate_lower(yaw, low), high)])
+            return np.array(
+                [saturate_upper(lift, scale * self.limits.max_lift_N), saturate_upper(saturate_lower(yaw, low), high)]
+            )
 
         def _target_tilts(self, context, lift):
             """The commanded tilts â (n_rotors, 2), each within the flap stop."""
@@ -300,13 +316,16 @@ def FlappingRotorDynamics_(T):
             yaw = scalar_value(self._yaw_port.Eval(context)[0])
             tilts = self.commanded_tilts(self._thrust_per_lift * lift, self._hub_port.Eval(context))
             largest = max(float(np.hypot(scalar_value(a[0]), scalar_value(a[1]))) for a in tilts)
-            low, high = (scalar_value(v) for v in limits.yaw_torque_bounds(
-                self._thrust_per_lift * scalar_value(lift), scale))
+            low, high = (
+                scalar_value(v) for v in limits.yaw_torque_bounds(self._thrust_per_lift * scalar_value(lift), scale)
+            )
             margin = 1e-9 * max(abs(low), abs(high), 1.0)
-            binding = dict(lift=command >= scale * limits.stall_lift_N * (1.0 - 1e-9),
-                           hub_torque=largest >= scale * limits.max_flap_angle_rad * (1.0 - 1e-9),
-                           power=command >= scale * limits.power_lift_N * (1.0 - 1e-9),
-                           yaw_torque=not (low + margin < yaw < high - margin))
+            binding = dict(
+                lift=command >= scale * limits.stall_lift_N * (1.0 - 1e-9),
+                hub_torque=largest >= scale * limits.max_flap_angle_rad * (1.0 - 1e-9),
+                power=command >= scale * limits.power_lift_N * (1.0 - 1e-9),
+                yaw_torque=not (low + margin < yaw < high - margin),
+            )
             return [name for name in LIMIT_NAMES if binding[name]]
 
         def _calc_saturation(self, context, output):
@@ -381,7 +400,7 @@ def FlappingRotorDynamics_(T):
 
         def _calc_spatial_force(self, context, output):
             wrench, R_WH = self.wrench_H_and_rotation(context)
-            output.set_value([wrench_on_body(self._AppliedForce, self._SpatialForce, self._body_index, wrench, R_WH)])
+            self._applied.write(output, wrench_H_to_W(wrench, R_WH))
 
     return Impl
 
@@ -389,8 +408,9 @@ def FlappingRotorDynamics_(T):
 FlappingRotorDynamics = FlappingRotorDynamics_[None]
 
 
-def rotor_dynamics(layout: RotorLayout, rotor: RotorConfig, time_step: float = 0.0,
-                   limit_windows: tuple[FaultWindow, ...] = ()):
+def rotor_dynamics(
+    layout: RotorLayout, rotor: RotorConfig, time_step: float = 0.0, limit_windows: tuple[FaultWindow, ...] = ()
+):
     """The rotor system that ``rotor.model`` names: ``RotorDynamics`` ("lumped") or
     ``FlappingRotorDynamics`` ("flapping"), for the rotors of ``layout``; ``time_step`` > 0
     (s): the lumped rotor's lags discrete, for a discrete plant (the flapping rotor is
@@ -399,6 +419,8 @@ def rotor_dynamics(layout: RotorLayout, rotor: RotorConfig, time_step: float = 0
     if rotor.model != "flapping":
         return RotorDynamics(layout, rotor, time_step, limit_windows)
     if time_step > 0.0:
-        raise ConfigError("scenario.rotor.model: the flapping rotor runs with a continuous plant only; "
-                          "set the simulation's plant time step to 0")
+        raise ConfigError(
+            "scenario.rotor.model: the flapping rotor runs with a continuous plant only; "
+            "set the simulation's plant time step to 0"
+        )
     return FlappingRotorDynamics(layout, rotor, limit_windows)

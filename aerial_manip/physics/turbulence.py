@@ -243,13 +243,10 @@ from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 from pydrake.common.cpp_param import List
 from pydrake.common.value import Value
 from pydrake.math import cos, sqrt
-from pydrake.multibody.math import SpatialForce_
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
-from pydrake.multibody.tree import BodyIndex
 from pydrake.symbolic import Expression
 from pydrake.systems.framework import DiagramBuilder, LeafSystem_, OutputPort
 from pydrake.systems.primitives import Demultiplexer
@@ -264,7 +261,8 @@ from aerial_manip.core.config import (
     TurbulenceConfig,
 )
 from aerial_manip.core.frames import FUSELAGE_STATE_SIZE, body_rates, skew
-from aerial_manip.physics.rotor import RotorLayout, rotor_layout, wrench_on_body
+from aerial_manip.physics.applied_wrench import AppliedWrench, wrench_H_to_W
+from aerial_manip.physics.rotor import RotorLayout, rotor_layout
 
 AXES = ("u", "v", "w")
 
@@ -282,17 +280,17 @@ class DrydenScales:
         return np.asarray(self.length_m) / self.convection_speed_m_s
 
 
-
 def dryden_scales(config: TurbulenceConfig) -> DrydenScales:
     """MIL-F-8785C low-altitude σ and L at ``config.altitude_m`` from W20, and the
     convection speed V: the mean wind there, from the same W20 (``mean_wind_speed_m_s``)."""
     h_ft = config.altitude_m / FT_M
     factor = 0.177 + 0.000823 * h_ft
     sigma_w = 0.1 * config.wind_speed_at_20ft_m_s_resolved()
-    sigma_uv = sigma_w / factor ** 0.4
-    length_uv = h_ft / factor ** 1.2 * FT_M
-    return DrydenScales((sigma_uv, sigma_uv, sigma_w), (length_uv, length_uv, config.altitude_m),
-                        config.mean_wind_speed_m_s())
+    sigma_uv = sigma_w / factor**0.4
+    length_uv = h_ft / factor**1.2 * FT_M
+    return DrydenScales(
+        (sigma_uv, sigma_uv, sigma_w), (length_uv, length_uv, config.altitude_m), config.mean_wind_speed_m_s()
+    )
 
 
 def dryden_state_space(axis: str, sigma: float, tau: float):
@@ -300,16 +298,16 @@ def dryden_state_space(axis: str, sigma: float, tau: float):
     order with the √3 zero) for unit-intensity white noise; τ = L/V, s."""
     if axis == "u":
         return np.array([[-1.0 / tau]]), np.array([[1.0]]), np.array([[sigma * np.sqrt(2.0 / tau)]])
-    A = np.array([[0.0, 1.0], [-1.0 / tau ** 2, -2.0 / tau]])
-    return A, np.array([[0.0], [1.0]]), sigma * tau ** -1.5 * np.array([[1.0, np.sqrt(3.0) * tau]])
+    A = np.array([[0.0, 1.0], [-1.0 / tau**2, -2.0 / tau]])
+    return A, np.array([[0.0], [1.0]]), sigma * tau**-1.5 * np.array([[1.0, np.sqrt(3.0) * tau]])
 
 
 def dryden_psd(axis: str, frequency_hz, sigma: float, tau: float) -> np.ndarray:
     """The one-sided Dryden spectrum G(f), (m/s)²/Hz, with ∫₀^∞ G df = σ²."""
     x2 = (2.0 * np.pi * np.asarray(frequency_hz, float) * tau) ** 2
     if axis == "u":
-        return 4.0 * sigma ** 2 * tau / (1.0 + x2)
-    return 2.0 * sigma ** 2 * tau * (1.0 + 3.0 * x2) / (1.0 + x2) ** 2
+        return 4.0 * sigma**2 * tau / (1.0 + x2)
+    return 2.0 * sigma**2 * tau * (1.0 + 3.0 * x2) / (1.0 + x2) ** 2
 
 
 def exact_discretisation(A: np.ndarray, B: np.ndarray, dt: float):
@@ -330,14 +328,15 @@ def _sqrt_psd(M: np.ndarray) -> np.ndarray:
     return vectors * np.sqrt(np.clip(values, 0.0, None))
 
 
-def sample_dryden(axis: str, sigma: float, tau: float, dt: float, count: int,
-                  rng: np.random.Generator) -> np.ndarray:
+def sample_dryden(axis: str, sigma: float, tau: float, dt: float, count: int, rng: np.random.Generator) -> np.ndarray:
     """``count`` samples, ``dt`` apart, of the stationary Dryden process of ``axis`` (m/s).
 
     Exact: x_{k+1} = Φ x_k + q_k with x_0 ~ N(0, P) and q_k ~ N(0, Q_d). The recursion runs
     as a linear filter (scipy.signal.lfilter) of the sequence [x_0, q_0, q_1, …] from rest:
     with s_0 = 0 and s_{k+1} = Φ s_k + in_k, s_{k+1} = x_k, so y_k = C Φ s_k + C in_k.
     """
+    import scipy.signal  # here: ~1 s to import, and only this sampler needs it
+
     A, B, C = dryden_state_space(axis, sigma, tau)
     n = A.shape[0]
     Phi, Qd = exact_discretisation(A, B, dt)
@@ -377,9 +376,12 @@ def generate_record(config: TurbulenceConfig) -> TurbulenceRecord:
     dt = 1.0 / config.sample_rate_hz
     count = int(np.ceil(config.record_s * config.sample_rate_hz)) + 1
     taus = scales.time_constants_s()
-    samples = np.column_stack([
-        sample_dryden(axis, scales.sigma_m_s[i], taus[i], dt, count, np.random.default_rng([config.seed, i]))
-        for i, axis in enumerate(AXES)])
+    samples = np.column_stack(
+        [
+            sample_dryden(axis, scales.sigma_m_s[i], taus[i], dt, count, np.random.default_rng([config.seed, i]))
+            for i, axis in enumerate(AXES)
+        ]
+    )
     mean_W = np.asarray(config.mean_wind_W_m_s(), float)
     e_u = mean_W / np.linalg.norm(mean_W)
     e_w = np.array([0.0, 0.0, 1.0])
@@ -432,8 +434,7 @@ def DrydenWind_(T):
             config.validate()
             self._config = config
             self.record = record if record is not None else generate_record(config)
-            self.DeclareVectorOutputPort("wind_velocity_W", 3, self._calc,
-                                         prerequisites_of_calc={self.time_ticket()})
+            self.DeclareVectorOutputPort("wind_velocity_W", 3, self._calc, prerequisites_of_calc={self.time_ticket()})
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._config, other.record, converter=converter)
@@ -490,24 +491,32 @@ def rotor_wind_derivatives(thrust_N, blades: RotorBlades, air_density_kg_m3: flo
         return RotorWindDerivatives(*([0.0 * thrust_N] * 5))
     radius, rho = blades.radius_m, air_density_kg_m3
     tip_speed = blades.speed_rad_s * radius
-    dynamic = rho * np.pi * radius ** 2 * tip_speed ** 2
+    dynamic = rho * np.pi * radius**2 * tip_speed**2
     solidity = blades.solidity
     a_sigma = blades.lift_curve_slope_1_rad * solidity
     s_beta = blades.stiffness_number(rho)
     ct = thrust_N / dynamic
     inflow = sqrt(ct / 2.0)  # pydrake.math: np.sqrt of an Expression warns
     # Spring-less blowback per m/s (rad s/m), reduced by the hub spring.
-    tilt = 2.0 * (8.0 * ct / a_sigma + inflow) / tip_speed / (1.0 + s_beta ** 2)
+    tilt = 2.0 * (8.0 * ct / a_sigma + inflow) / tip_speed / (1.0 + s_beta**2)
     tilt_force = dynamic * (ct - a_sigma * inflow / 8.0)
-    h_force = dynamic / tip_speed * (1.5 * inflow * ct + solidity * blades.profile_drag_coefficient / 4.0
-                                     + a_sigma * inflow * (3.0 * inflow / 8.0 - blades.twist_rad / 16.0))
+    h_force = (
+        dynamic
+        / tip_speed
+        * (
+            1.5 * inflow * ct
+            + solidity * blades.profile_drag_coefficient / 4.0
+            + a_sigma * inflow * (3.0 * inflow / 8.0 - blades.twist_rad / 16.0)
+        )
+    )
     moment = blades.hub_stiffness_N_m_rad * tilt
     return RotorWindDerivatives(
         in_plane_N_s_m=tilt_force * tilt + h_force,
         cross_N_s_m=-s_beta * tilt_force * tilt,
         moment_N_s=moment,
         moment_cross_N_s=s_beta * moment,
-        axial_N_s_m=dynamic / tip_speed * 2.0 * a_sigma * inflow / (16.0 * inflow + a_sigma))
+        axial_N_s_m=dynamic / tip_speed * 2.0 * a_sigma * inflow / (16.0 * inflow + a_sigma),
+    )
 
 
 @TemplateSystem.define("AerodynamicLoads_")
@@ -534,8 +543,9 @@ def AerodynamicLoads_(T):
             - wrench_H
         """
 
-        def _construct(self, layout: RotorLayout, aerodynamics: AirframeAerodynamics, rotor: RotorConfig,
-                       converter=None):
+        def _construct(
+            self, layout: RotorLayout, aerodynamics: AirframeAerodynamics, rotor: RotorConfig, converter=None
+        ):
             LeafSystem_[T].__init__(self, converter)
             aerodynamics.validate("aerodynamics")
             self._layout, self._aero, self._rotor = layout, aerodynamics, rotor
@@ -549,8 +559,14 @@ def AerodynamicLoads_(T):
             free = area - wake
             centres = np.asarray(aerodynamics.fuselage_centre_of_pressure_H_m, float).reshape(3, 3)
             wake_centres = np.asarray(aerodynamics.wake_centre_of_pressure_H_m, float).reshape(3, 3)
-            free_centres = np.array([(area[i] * centres[i] - wake[i] * wake_centres[i]) / free[i]
-                                     if free[i] > 1e-9 * max(area[i], 1e-12) else centres[i] for i in range(3)])
+            free_centres = np.array(
+                [
+                    (area[i] * centres[i] - wake[i] * wake_centres[i]) / free[i]
+                    if free[i] > 1e-9 * max(area[i], 1e-12)
+                    else centres[i]
+                    for i in range(3)
+                ]
+            )
             self._drag, self._wake_drag = half_rho * free, half_rho * wake
             # p × a = [p×] a, stacked: (9, 3) for the three centres of each part.
             self._skew_centres = np.vstack([skew(p) for p in free_centres])
@@ -560,21 +576,26 @@ def AerodynamicLoads_(T):
             self._wake_moment_arm = np.column_stack([skew(p)[:, i] for i, p in enumerate(wake_centres)])
             # The downwash is v_h = √(T/(2ρA)) (momentum theory at the rotor's thrust T per rotor).
             self._downwash_per_root_thrust = 1.0 / np.sqrt(
-                2.0 * rotor.air_density_kg_m3 * np.pi * self._blades.radius_m ** 2)
+                2.0 * rotor.air_density_kg_m3 * np.pi * self._blades.radius_m**2
+            )
             # Per lift rotor: [p×] of its hub, its shaft n, [n×], its spin sense.
-            self._lift_rotors = [(skew(np.asarray(p, float)), np.asarray(n, float), skew(np.asarray(n, float)),
-                                  float(sign)) for p, n, sign in layout.lift_rotors]
+            self._lift_rotors = [
+                (skew(np.asarray(p, float)), np.asarray(n, float), skew(np.asarray(n, float)), float(sign))
+                for p, n, sign in layout.lift_rotors
+            ]
             self._thrust_per_lift = layout.thrust_per_lift
             self._symbolic = T == Expression
-            self._AppliedForce, self._SpatialForce = ExternallyAppliedSpatialForce_[T], SpatialForce_[T]
-            self._body_index = BodyIndex(layout.fuselage_body_index)
+            self._applied = AppliedWrench(T, [(layout.fuselage_body_index, np.zeros(3))])
             self._state_port = self.DeclareVectorInputPort("fuselage_state", FUSELAGE_STATE_SIZE)
             self._wind_port = self.DeclareVectorInputPort("wind_velocity_W", 3)
             self._lift_port = self.DeclareVectorInputPort("lift", 1)
             inputs = {self._state_port.ticket(), self._wind_port.ticket(), self._lift_port.ticket()}
             self.DeclareAbstractOutputPort(
-                "spatial_force", lambda: Value[List[ExternallyAppliedSpatialForce_[T]]]([]),
-                self._calc_spatial_force, prerequisites_of_calc=inputs)
+                "spatial_force",
+                lambda: Value[List[ExternallyAppliedSpatialForce_[T]]]([]),
+                self._calc_spatial_force,
+                prerequisites_of_calc=inputs,
+            )
             self.DeclareVectorOutputPort("wrench_H", 6, self._calc_wrench_H, prerequisites_of_calc=inputs)
 
         def _construct_copy(self, other, converter=None):
@@ -640,7 +661,7 @@ def AerodynamicLoads_(T):
                 n_x_v = n_cross @ v_ip
                 F = d.in_plane_N_s_m * v_ip + spin * d.cross_N_s_m * n_x_v + d.axial_N_s_m * axial * n
                 force = force + F
-                torque = (torque + p_cross @ F + d.moment_N_s * n_x_v + spin * d.moment_cross_N_s * v_ip)
+                torque = torque + p_cross @ F + d.moment_N_s * n_x_v + spin * d.moment_cross_N_s * v_ip
             return np.concatenate([torque, force]), R_WH
 
         def _calc_wrench_H(self, context, output):
@@ -648,7 +669,7 @@ def AerodynamicLoads_(T):
 
         def _calc_spatial_force(self, context, output):
             wrench, R_WH = self.wrench_H_and_rotation(context)
-            output.set_value([wrench_on_body(self._AppliedForce, self._SpatialForce, self._body_index, wrench, R_WH)])
+            self._applied.write(output, wrench_H_to_W(wrench, R_WH))
 
     return Impl
 
@@ -667,8 +688,9 @@ class TurbulenceSystems:
     loads: object
 
 
-def add_turbulence(builder: DiagramBuilder, am, scenario: Scenario, rotor, *,
-                   rotor_config: RotorConfig | None = None) -> TurbulenceSystems:
+def add_turbulence(
+    builder: DiagramBuilder, am, scenario: Scenario, rotor, *, rotor_config: RotorConfig | None = None
+) -> TurbulenceSystems:
     """Adds ``turbulence.wind`` (DrydenWind), ``turbulence.lift`` (the lift, element 0, of
     ``rotor``'s ``generated``) and ``turbulence.loads`` (AerodynamicLoads, reading the
     plant's true fuselage state) to ``builder``. ``rotor``: the rotor system in the
@@ -683,8 +705,10 @@ def add_turbulence(builder: DiagramBuilder, am, scenario: Scenario, rotor, *,
     turbulence = scenario.turbulence
     wind = builder.AddNamedSystem("turbulence.wind", DrydenWind(turbulence))
     lift = builder.AddNamedSystem("turbulence.lift", Demultiplexer([1, 3]))
-    loads = builder.AddNamedSystem("turbulence.loads", AerodynamicLoads(
-        rotor_layout(am, rotor_config), turbulence.aerodynamics(scenario.airframe.name), rotor_config))
+    loads = builder.AddNamedSystem(
+        "turbulence.loads",
+        AerodynamicLoads(rotor_layout(am, rotor_config), turbulence.aerodynamics(scenario.airframe.name), rotor_config),
+    )
     builder.Connect(rotor.GetOutputPort("generated"), lift.get_input_port())
     builder.Connect(lift.get_output_port(0), loads.GetInputPort("lift"))
     builder.Connect(wind.GetOutputPort("wind_velocity_W"), loads.GetInputPort("wind_velocity_W"))
@@ -709,8 +733,9 @@ class TurbulenceForce:
         return self.systems.loads.GetOutputPort("spatial_force")
 
 
-def turbulence_forces(builder: DiagramBuilder, am, scenario: Scenario, *,
-                      rotor_config: RotorConfig | None = None) -> list[TurbulenceForce]:
+def turbulence_forces(
+    builder: DiagramBuilder, am, scenario: Scenario, *, rotor_config: RotorConfig | None = None
+) -> list[TurbulenceForce]:
     """The turbulence's entries for ``add_helicopter``'s ``extra_forces``: none when
     ``scenario.turbulence.enabled`` is False, else one ``TurbulenceForce``. ``rotor_config``:
     the rotor the physics runs (default ``scenario.rotor``)."""

@@ -30,8 +30,13 @@ DOCFORMAT = "restructuredtext"
 def _configure():
     import pdoc.render  # third-party; imported here so that the rest of report/ loads without it
 
-    pdoc.render.configure(docformat=DOCFORMAT, math=False, show_source=False, search=True,
-                          footer_text="aerial_manip API reference (generated from the docstrings)")
+    pdoc.render.configure(
+        docformat=DOCFORMAT,
+        math=False,
+        show_source=False,
+        search=True,
+        footer_text="aerial_manip API reference (generated from the docstrings)",
+    )
 
 
 def _is_pdoc_warning(warning: warnings.WarningMessage) -> bool:
@@ -43,9 +48,9 @@ def _is_pdoc_warning(warning: warnings.WarningMessage) -> bool:
 class ApiDocs:
     """What ``build_api_docs`` wrote and found."""
 
-    files: list[Path]      # every file written, sorted (HTML pages, index.html, search.js)
-    warnings: list[str]    # pdoc's warnings, "file:line: message" each
-    missing: list[str]     # public names without a docstring (``missing_docstrings``), sorted
+    files: list[Path]  # every file written, sorted (HTML pages, index.html, search.js)
+    warnings: list[str]  # pdoc's warnings, "file:line: message" each
+    missing: list[str]  # public names without a docstring (``missing_docstrings``), sorted
 
 
 def build_api_docs(out, *, package: str = PACKAGE) -> ApiDocs:
@@ -93,8 +98,13 @@ def missing_docstrings(package: str = PACKAGE) -> list[str]:
     _configure()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return sorted({name for module_name in pdoc.extract.walk_specs([package])
-                       for name in _missing_in_module(pdoc.doc.Module.from_name(module_name), package)})
+        return sorted(
+            {
+                name
+                for module_name in pdoc.extract.walk_specs([package])
+                for name in _missing_in_module(pdoc.doc.Module.from_name(module_name), package)
+            }
+        )
 
 
 def _missing_in_module(module, package: str) -> list[str]:
@@ -116,8 +126,12 @@ def _missing_in(doc, package: str) -> list[str]:
     missing = [] if doc.docstring.strip() else [doc.fullname]
     if isinstance(doc, pdoc.doc.Class):
         for member in doc.own_members:
-            if (isinstance(member, pdoc.doc.Function) and not member.name.startswith("_")
-                    and not member.docstring.strip() and not _drake_api(doc.obj, member.name, package)):
+            if (
+                isinstance(member, pdoc.doc.Function)
+                and not member.name.startswith("_")
+                and not member.docstring.strip()
+                and not _drake_api(doc.obj, member.name, package)
+            ):
                 missing.append(member.fullname)
     return missing
 
@@ -130,8 +144,11 @@ def _drake_api(cls, name: str, package: str) -> bool:
     defined_in = getattr(function, "__module__", None) or ""
     if not (defined_in == package or defined_in.startswith(package + ".")):
         return True
-    return any(name in vars(base) for base in cls.__mro__[1:]
-               if not (base.__module__ == package or base.__module__.startswith(package + ".")))
+    return any(
+        name in vars(base)
+        for base in cls.__mro__[1:]
+        if not (base.__module__ == package or base.__module__.startswith(package + "."))
+    )
 
 
 __all__ = ["DOCFORMAT", "PACKAGE", "ApiDocs", "build_api_docs", "missing_docstrings"]

@@ -17,8 +17,15 @@ from aerial_manip.loops.mission.scenario import MissionScenario
 from aerial_manip.physics.plant import AerialManipulator, add_aerial_manipulator, resource_dir
 from aerial_manip.sensors.ideal import add_ft_sensor
 
-__all__ = ["DIAGRAM_BUILDERS", "DiagramSpec", "PlantDiagram", "diagram_specs", "diagrams_dir",
-           "load_diagram_spec", "make_plant_diagram"]
+__all__ = [
+    "DIAGRAM_BUILDERS",
+    "DiagramSpec",
+    "PlantDiagram",
+    "diagram_specs",
+    "diagrams_dir",
+    "load_diagram_spec",
+    "make_plant_diagram",
+]
 
 
 @dataclass
@@ -96,8 +103,13 @@ def load_diagram_spec(path: Path) -> DiagramSpec:
     if max_depth is not None and (not isinstance(max_depth, int) or max_depth < 0):
         raise ConfigError(f"{path}: max_depth: expected a non-negative integer or null, got {max_depth!r}")
     scenario = load_scenario(data=yaml.safe_dump(raw.get("scenario") or {}))
-    return DiagramSpec(name=Path(path).stem, diagram=kind, max_depth=max_depth,
-                       description=str(raw.get("description", "")), scenario=scenario)
+    return DiagramSpec(
+        name=Path(path).stem,
+        diagram=kind,
+        max_depth=max_depth,
+        description=str(raw.get("description", "")),
+        scenario=scenario,
+    )
 
 
 def diagram_specs() -> list[DiagramSpec]:

@@ -39,19 +39,26 @@ def _fault_text(faults) -> str:
     parts = []
     for f in faults:
         end = "end" if f["end_s"] is None else f"{f['end_s']:g} s"
-        size = "" if not f["magnitude_meaning"] else (
-            f", ×{f['magnitude']:g}" if f["unit"] == "1" else f", {f['magnitude']:g} {f['unit']}")
+        size = (
+            ""
+            if not f["magnitude_meaning"]
+            else (f", ×{f['magnitude']:g}" if f["unit"] == "1" else f", {f['magnitude']:g} {f['unit']}")
+        )
         parts.append(f"{f['target']} {f['kind']} {f['start_s']:g} s–{end}{size}")
     return "; ".join(parts)
 
 
 def outcome_table(outcomes: list[dict]) -> str:
     """The outcomes as a Markdown table (``outcomes.md``)."""
-    lines = ["| case | fault | expected | responses | abort reason | max dist. to target [m] | safe | as expected |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| case | fault | expected | responses | abort reason | max dist. to target [m] | safe | as expected |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for o in outcomes:
-        lines.append(f"| {o['case']} | {_fault_text(o['faults'])} | {', '.join(o['expected_responses']) or 'none'} | "
-                     f"{', '.join(o['responses']) or 'none'} | {o['abort_reason'] or '–'} | "
-                     f"{o['max_distance_to_target_m']:.2f} | {'yes' if o['safe'] else 'NO'} | "
-                     f"{'yes' if o['as_expected'] else 'NO'} |")
+        lines.append(
+            f"| {o['case']} | {_fault_text(o['faults'])} | {', '.join(o['expected_responses']) or 'none'} | "
+            f"{', '.join(o['responses']) or 'none'} | {o['abort_reason'] or '–'} | "
+            f"{o['max_distance_to_target_m']:.2f} | {'yes' if o['safe'] else 'NO'} | "
+            f"{'yes' if o['as_expected'] else 'NO'} |"
+        )
     return "\n".join(lines) + "\n"

@@ -19,7 +19,8 @@ def write_hover_study(study: HoverStudy, out) -> None:
     title = f"{summary['airframe']}, {summary['decoupling']}" + (" + C" if summary["compensator"] else "")
     plot_hover(study.run, study.target, out, title)
     if summary["eigenvalues"]:
-        plot_eigenvalues([complex(*e) for e in summary["eigenvalues"]], out / "eigenvalues.png",
-                         f"hover eigenvalues ({title})")
+        plot_eigenvalues(
+            [complex(*e) for e in summary["eigenvalues"]], out / "eigenvalues.png", f"hover eigenvalues ({title})"
+        )
     write_text_atomic(out / "diagram.svg", to_svg(study.hover.diagram, max_depth=1))
     write_json_atomic(out / "summary.json", summary)

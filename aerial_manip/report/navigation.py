@@ -24,14 +24,20 @@ def write_nees_study(study: NeesStudy, out_dir) -> list[Path]:
 
 def format_nees_table(study: NeesStudy) -> str:
     """One line per block: n, the interval, the time average of ε̄, the fraction inside, the verdict."""
-    lines = [f"average NEES of {study.config.runs} runs, {study.config.start_s:g}–{study.config.duration_s:g} s "
-             f"({study.config.confidence:.0%} two-sided χ² interval)"]
+    lines = [
+        f"average NEES of {study.config.runs} runs, {study.config.start_s:g}–{study.config.duration_s:g} s "
+        f"({study.config.confidence:.0%} two-sided χ² interval)"
+    ]
     for name, block in study.summary()["blocks"].items():
         low, high = block["interval"]
-        lines.append(f"  {name:9s} n={block['dimension']}  [{low:6.3f}, {high:6.3f}]  mean {block['time_average']:8.3f}  "
-                     f"inside {block['fraction_inside']:5.1%}  above {block['fraction_above']:5.1%}  "
-                     f"{block['verdict']}")
+        lines.append(
+            f"  {name:9s} n={block['dimension']}  [{low:6.3f}, {high:6.3f}]  mean {block['time_average']:8.3f}  "
+            f"inside {block['fraction_inside']:5.1%}  above {block['fraction_above']:5.1%}  "
+            f"{block['verdict']}"
+        )
     rms = study.errors_rms
-    lines.append(f"  true errors (RMS over runs and times): position {rms['position_m']:.4f} m, velocity "
-                 f"{rms['velocity_m_s']:.4f} m/s, attitude {rms['attitude_rad']:.5f} rad")
+    lines.append(
+        f"  true errors (RMS over runs and times): position {rms['position_m']:.4f} m, velocity "
+        f"{rms['velocity_m_s']:.4f} m/s, attitude {rms['attitude_rad']:.5f} rad"
+    )
     return "\n".join(lines)

@@ -75,8 +75,11 @@ def plot_sweep(result: dict, out: Path) -> Path:
     ax = fig.subplots()
     ax.plot(result["values"], result["max_real_part"], marker=".")
     ax.axhline(0.0, color="k", lw=0.8)
-    ax.set(xlabel=result["parameter"], ylabel="max Re λ (1/s)",
-           title=f"hover stability vs {result['parameter']} (below 0: stable)")
+    ax.set(
+        xlabel=result["parameter"],
+        ylabel="max Re λ (1/s)",
+        title=f"hover stability vs {result['parameter']} (below 0: stable)",
+    )
     ax.grid(True, alpha=0.3)
     return _save(fig, Path(out))
 
@@ -89,8 +92,9 @@ def plot_root_locus(values, eigenvalue_sets, out: Path, parameter: str) -> Path:
     for value, eigenvalues in zip(values, eigenvalue_sets):
         eigenvalues = np.asarray(eigenvalues)
         slow = eigenvalues[np.abs(eigenvalues) < 20.0]
-        ax.scatter(slow.real, slow.imag, s=6, c=np.full(len(slow), value), cmap="viridis",
-                   vmin=values.min(), vmax=values.max())
+        ax.scatter(
+            slow.real, slow.imag, s=6, c=np.full(len(slow), value), cmap="viridis", vmin=values.min(), vmax=values.max()
+        )
     ax.axvline(0, color="k", lw=0.8)
     ax.set(xlabel="Re λ (1/s)", ylabel="Im λ (rad/s)", title=f"hover eigenvalues (|λ| < 20) vs {parameter}")
     fig.colorbar(ax.collections[0], ax=ax, label=parameter)
@@ -102,8 +106,12 @@ def plot_robustness(summary: dict, out: Path) -> Path:
     """Per arm control and case, every sample's followed fuselage-mode damping ratio
     (free, pole; hollow: the least-damped mode of any kind) or peak attitude error (swing)
     per variant and error level, with the damping threshold."""
-    panels = [(arm, case) for arm in summary["arm_control"] for case in summary["cases"]
-              if any(case in per_arm.get(arm, {}) for per_arm in summary["variants"].values())]
+    panels = [
+        (arm, case)
+        for arm in summary["arm_control"]
+        for case in summary["cases"]
+        if any(case in per_arm.get(arm, {}) for per_arm in summary["variants"].values())
+    ]
     fig = Figure(figsize=(4.5 * len(panels), 4))
     axes = np.atleast_1d(fig.subplots(1, len(panels)))
     levels = [f"{level:g}" for level in summary["levels"]]
@@ -119,21 +127,44 @@ def plot_robustness(summary: dict, out: Path) -> Path:
                     continue
                 followed = [s["fuselage_mode_damping"] for s in samples if s["fuselage_mode_damping"] is not None]
                 least = [s["min_damping"] for s in samples if s["min_damping"] is not None]
-                ax.scatter(np.full(len(followed), x), followed, s=12, color=f"C{i}",
-                           label=f"{variant}: fuselage mode" if j == 0 else None)
-                ax.scatter(np.full(len(least), x + 0.05), least, s=12, facecolors="none", edgecolors=f"C{i}",
-                           label=f"{variant}: least damped" if j == 0 else None)
+                ax.scatter(
+                    np.full(len(followed), x),
+                    followed,
+                    s=12,
+                    color=f"C{i}",
+                    label=f"{variant}: fuselage mode" if j == 0 else None,
+                )
+                ax.scatter(
+                    np.full(len(least), x + 0.05),
+                    least,
+                    s=12,
+                    facecolors="none",
+                    edgecolors=f"C{i}",
+                    label=f"{variant}: least damped" if j == 0 else None,
+                )
         if case != "swing":
             ax.axhline(summary["damping_threshold"], color="k", lw=0.8, ls="--", label="threshold")
         ax.set_xticks(range(len(levels)), [f"±{float(level) * 100:g} %" for level in levels])
-        ax.set(xlabel="parameter error", title=f"{titles[case]}, arm {arm}",
-               ylabel="peak attitude error (°)" if case == "swing" else "damping ratio ζ")
+        ax.set(
+            xlabel="parameter error",
+            title=f"{titles[case]}, arm {arm}",
+            ylabel="peak attitude error (°)" if case == "swing" else "damping ratio ζ",
+        )
         ax.legend(fontsize=7), ax.grid(True, alpha=0.3)
     return _save(fig, Path(out))
 
 
-_PHASE_COLORS = {"navigate": "0.85", "tracking_on": "C9", "approach": "C0", "hover_close": "C8", "grasp": "C2",
-                 "pull": "C3", "retreat": "C4", "done": "0.6", "abort": "k"}
+_PHASE_COLORS = {
+    "navigate": "0.85",
+    "tracking_on": "C9",
+    "approach": "C0",
+    "hover_close": "C8",
+    "grasp": "C2",
+    "pull": "C3",
+    "retreat": "C4",
+    "done": "0.6",
+    "abort": "k",
+}
 
 
 def _shade_phases(ax, phases, wall_contacts=()):
@@ -141,11 +172,26 @@ def _shade_phases(ax, phases, wall_contacts=()):
     for phase in phases:
         color = _PHASE_COLORS.get(phase["name"], "0.5")
         ax.axvspan(phase["t_start"], phase["t_end"], color=color, alpha=0.07, lw=0)
-        ax.text(phase["t_start"], 1.0, phase["name"], transform=ax.get_xaxis_transform(), fontsize=7, va="top",
-                rotation=90, color=color)
+        ax.text(
+            phase["t_start"],
+            1.0,
+            phase["name"],
+            transform=ax.get_xaxis_transform(),
+            fontsize=7,
+            va="top",
+            rotation=90,
+            color=color,
+        )
     for i, (start, end) in enumerate(wall_contacts):
-        ax.axvspan(start, max(end, start + 0.01), facecolor="none", edgecolor="r", hatch="///", lw=0.5,
-                   label="wall contact" if i == 0 else None)
+        ax.axvspan(
+            start,
+            max(end, start + 0.01),
+            facecolor="none",
+            edgecolor="r",
+            hatch="///",
+            lw=0.5,
+            label="wall contact" if i == 0 else None,
+        )
 
 
 def plot_mission(logs, p_mE, p_mCoG, summary: dict, out: Path) -> list[Path]:
@@ -171,18 +217,44 @@ def plot_mission(logs, p_mE, p_mCoG, summary: dict, out: Path) -> list[Path]:
         ax.legend(fontsize=7, ncol=min(len(labels) + 1, 8), loc="lower left"), ax.grid(True, alpha=0.3)
         paths.append(_save(fig, out / name))
 
-    figure("fig6_end_effector.png", "Fig. 6: end-effector position in the manipulator-base frame m (true)",
-           "p_mE (m)", p_mE.T, ["x_m", "y_m", "z_m"])
-    figure("fig7_cog.png", "Fig. 7: arm centre of gravity in the manipulator-base frame m (true)",
-           "p_mCoG (m)", p_mCoG.T, ["x_m", "y_m", "z_m"])
-    figure("fig8_joint_torques.png", "Fig. 8: LWR joint torques", "τ (N m)", logs["arm_torque"].T,
-           [f"joint {i}" for i in range(1, 8)], time=logs["arm_torque_time"])
-    figure("fig9_joint_velocities.png", "Fig. 9: LWR joint velocities (true)", "q̇ (rad/s)",
-           logs["arm_state"][:, 7:].T, [f"joint {i}" for i in range(1, 8)])
+    figure(
+        "fig6_end_effector.png",
+        "Fig. 6: end-effector position in the manipulator-base frame m (true)",
+        "p_mE (m)",
+        p_mE.T,
+        ["x_m", "y_m", "z_m"],
+    )
+    figure(
+        "fig7_cog.png",
+        "Fig. 7: arm centre of gravity in the manipulator-base frame m (true)",
+        "p_mCoG (m)",
+        p_mCoG.T,
+        ["x_m", "y_m", "z_m"],
+    )
+    figure(
+        "fig8_joint_torques.png",
+        "Fig. 8: LWR joint torques",
+        "τ (N m)",
+        logs["arm_torque"].T,
+        [f"joint {i}" for i in range(1, 8)],
+        time=logs["arm_torque_time"],
+    )
+    figure(
+        "fig9_joint_velocities.png",
+        "Fig. 9: LWR joint velocities (true)",
+        "q̇ (rad/s)",
+        logs["arm_state"][:, 7:].T,
+        [f"joint {i}" for i in range(1, 8)],
+    )
     rates = body_rates_series(logs["fuselage_estimated"])
-    figure("fig10_angular_rates.png", "Fig. 10: fuselage angular rates in H, filtered (navigation filter); "
-           "faint: raw gyro", "rate (deg/s)", np.degrees(rates).T, ["p (x_H)", "q (y_H)", "r (z_H)"],
-           faint=np.degrees(logs["gyro"]).T)
+    figure(
+        "fig10_angular_rates.png",
+        "Fig. 10: fuselage angular rates in H, filtered (navigation filter); faint: raw gyro",
+        "rate (deg/s)",
+        np.degrees(rates).T,
+        ["p (x_H)", "q (y_H)", "r (z_H)"],
+        faint=np.degrees(logs["gyro"]).T,
+    )
     return paths
 
 
@@ -230,17 +302,25 @@ def plot_energy_study(result: dict[str, Any], out_dir) -> list[Path]:
                 note = "" if run["linearly_stable"] else ", unstable at hover"
                 if run["diverged"]:
                     note += ", diverged"
-                ax.plot(run["time"], run["energy"], lw=1.2, label=(
-                    f"k_v = {run['k_v']:.3g} 1/s "
-                    f"({run['k_v_over_bound']:.2g}x bound{note})"))
+                ax.plot(
+                    run["time"],
+                    run["energy"],
+                    lw=1.2,
+                    label=(f"k_v = {run['k_v']:.3g} 1/s ({run['k_v_over_bound']:.2g}x bound{note})"),
+                )
             ax.axhline(0.0, color="k", lw=0.6)
             if runs and all(np.all(run["energy"] == 0.0) for run in runs):
                 ax.text(0.02, 0.9, "H ≡ 0 in every run", transform=ax.transAxes)
-            ax.set(xlabel="time (s)", ylabel="H = ∫ F_int v_x dt (J)",
-                   title=f"{model} equations: H, v_x(0) = v_max = {v_max:g} m/s")
-            ax.legend(fontsize=7, title_fontsize=8,
-                      title=(f"eq. (10) bound: k_v < {bound:.3g} 1/s; "
-                             f"stable for k_v < {limits[model]:.4g} 1/s"))
+            ax.set(
+                xlabel="time (s)",
+                ylabel="H = ∫ F_int v_x dt (J)",
+                title=f"{model} equations: H, v_x(0) = v_max = {v_max:g} m/s",
+            )
+            ax.legend(
+                fontsize=7,
+                title_fontsize=8,
+                title=(f"eq. (10) bound: k_v < {bound:.3g} 1/s; stable for k_v < {limits[model]:.4g} 1/s"),
+            )
             ax.grid(True, alpha=0.3)
     fig.tight_layout()
     paths.append(out / "energy_H.png")
@@ -259,52 +339,66 @@ def _plot_energy_map(result, path: Path) -> Path:
     limits = result["stability_limit_k_v"]
     fig = Figure(figsize=(13.0, 9.0))
     (ax_growth, ax_drift), (ax_speed, ax_real) = fig.subplots(2, 2)
-    panels = ((ax_growth, lambda r: r["growth_ratio"]),
-              (ax_drift, relative_drift),
-              (ax_speed, lambda r: r["residual_speed"]),
-              (ax_real, lambda r: r["max_real_part"]))
+    panels = (
+        (ax_growth, lambda r: r["growth_ratio"]),
+        (ax_drift, relative_drift),
+        (ax_speed, lambda r: r["residual_speed"]),
+        (ax_real, lambda r: r["max_real_part"]),
+    )
     zero_H = []
     for model in models:
         line, marker = _MODEL_STYLE[model]
         for i, (v_max, bound) in enumerate(zip(v_maxes, bounds)):
             runs = [r for r in result["runs"] if r["model"] == model and r["v_max"] == v_max]
-            if runs and all(r["max_abs_H_first_half"] == 0.0 and r["max_abs_H_second_half"] == 0.0
-                            for r in runs):
+            if runs and all(r["max_abs_H_first_half"] == 0.0 and r["max_abs_H_second_half"] == 0.0 for r in runs):
                 zero_H.append(f"{model}, v_max = {v_max:g} m/s")
             x = [r["k_v_over_bound"] for r in runs]
             color = f"C{i}"
             for ax, value in panels:
-                ax.plot(x, [value(r) for r in runs], ls=line, marker=marker, color=color,
-                        label=f"{model}, v_max = {v_max:g} m/s")
+                ax.plot(
+                    x,
+                    [value(r) for r in runs],
+                    ls=line,
+                    marker=marker,
+                    color=color,
+                    label=f"{model}, v_max = {v_max:g} m/s",
+                )
                 for r in runs:
                     if not r["bounded"]:
                         ax.plot(r["k_v_over_bound"], value(r), "x", color="k", ms=9)
                 limit = limits[model]
                 if math.isfinite(limit):
-                    ax.axvline(limit / bound, color=color, ls=line, lw=1,
-                               label=(f"{model}: linear stability limit "
-                                      f"({limit:.4g} 1/s = {limit / bound:.2g}x bound)"))
+                    ax.axvline(
+                        limit / bound,
+                        color=color,
+                        ls=line,
+                        lw=1,
+                        label=(f"{model}: linear stability limit ({limit:.4g} 1/s = {limit / bound:.2g}x bound)"),
+                    )
     if zero_H:
         for ax in (ax_growth, ax_drift):
-            ax.text(0.02, 0.02, "H ≡ 0 (nothing to draw): " + "; ".join(zero_H),
-                    transform=ax.transAxes, fontsize=7, va="bottom")
+            ax.text(
+                0.02,
+                0.02,
+                "H ≡ 0 (nothing to draw): " + "; ".join(zero_H),
+                transform=ax.transAxes,
+                fontsize=7,
+                va="bottom",
+            )
     config = result["config"]
-    growth_threshold = ax_growth.axhline(config["bounded_ratio"], color="k", ls=":", lw=1,
-                      label=f"bounded: below {config['bounded_ratio']:g}")
-    ax_growth.set(yscale="log", ylabel="max|H| 2nd half / max|H| 1st half",
-                  title="growth of |H| (x: not bounded)")
-    drift_threshold = ax_drift.axhline(config["drift_fraction"], color="k", ls=":", lw=1,
-                     label=f"bounded: below {config['drift_fraction']:g}")
-    ax_drift.set(ylabel="|drift of mean H, 3rd to 4th quarter| / "
-                        "max|H| 1st half",
-                 title="drift of H (x: not bounded)")
+    growth_threshold = ax_growth.axhline(
+        config["bounded_ratio"], color="k", ls=":", lw=1, label=f"bounded: below {config['bounded_ratio']:g}"
+    )
+    ax_growth.set(yscale="log", ylabel="max|H| 2nd half / max|H| 1st half", title="growth of |H| (x: not bounded)")
+    drift_threshold = ax_drift.axhline(
+        config["drift_fraction"], color="k", ls=":", lw=1, label=f"bounded: below {config['drift_fraction']:g}"
+    )
+    ax_drift.set(ylabel="|drift of mean H, 3rd to 4th quarter| / max|H| 1st half", title="drift of H (x: not bounded)")
     ax_drift.set_yscale("symlog", linthresh=1e-3)
-    ax_speed.set(ylabel="max |v_x| over last quarter (m/s)",
-                 title="residual speed (> 0: no return to hover)")
+    ax_speed.set(ylabel="max |v_x| over last quarter (m/s)", title="residual speed (> 0: no return to hover)")
     ax_speed.set_yscale("symlog", linthresh=1e-3)
     ax_real.axhline(0.0, color="k", lw=0.8)
-    ax_real.set(ylabel="max Re λ at hover (1/s)",
-                title="linear stability at hover (no v_max in it)")
+    ax_real.set(ylabel="max Re λ at hover (1/s)", title="linear stability at hover (no v_max in it)")
     for ax in (ax_drift, ax_speed):
         ax.set_ylim(bottom=0.0)
     for ax, _ in panels:
@@ -351,12 +445,15 @@ def plot_campaign(rows: list[dict], summary: dict, path: Path) -> Path:
         ax.set_xlabel(figure)
         ax.set_ylabel("runs")
         ax.grid(alpha=0.3)
-    axes[1].legend(fontsize=8)
-    for ax in axes[1 + len(figures):]:
+    if axes[1].get_legend_handles_labels()[0]:  # no legend where no run has the first figure
+        axes[1].legend(fontsize=8)
+    for ax in axes[1 + len(figures) :]:
         ax.axis("off")
-    outcome_lines = [f"{variant}: " + ", ".join(f"{name} ×{count}" for name, count in
-                                                 summary["variants"][variant]["outcomes"].items())
-                     for variant in variants]
+    outcome_lines = [
+        f"{variant}: "
+        + ", ".join(f"{name} ×{count}" for name, count in summary["variants"][variant]["outcomes"].items())
+        for variant in variants
+    ]
     axes[-1].text(0.0, 1.0, "\n".join(outcome_lines), va="top", fontsize=7, wrap=True)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

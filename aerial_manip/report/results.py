@@ -73,21 +73,24 @@ def prepare_out_dir(out, *, overwrite: bool = False, option: str = "--out", chec
         probe.touch()
         probe.unlink()
     except OSError as error:
-        raise ConfigError(f"{option}: cannot create or write the folder {out}: "
-                          f"{error.strerror or error}") from None
+        raise ConfigError(f"{option}: cannot create or write the folder {out}: {error.strerror or error}") from None
     present = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if not p.is_dir())
     if not present or check_only:
         return out
     listed = _manifest_files(out, option)
     if not overwrite:
         what = "another run's results" if listed is not None else "files"
-        raise ConfigError(f"{option}: {out} already holds {what} ({_sample(present)}); "
-                          "choose another folder" + (", or give --overwrite to replace them"
-                                                     if listed is not None else " or empty it"))
+        raise ConfigError(
+            f"{option}: {out} already holds {what} ({_sample(present)}); "
+            "choose another folder"
+            + (", or give --overwrite to replace them" if listed is not None else " or empty it")
+        )
     if listed is None:
-        raise ConfigError(f"{option}: {out} holds files that no run listed (no {MANIFEST_NAME}: "
-                          f"{_sample(present)}); --overwrite clears only a previous run's files: "
-                          "empty the folder or choose another")
+        raise ConfigError(
+            f"{option}: {out} holds files that no run listed (no {MANIFEST_NAME}: "
+            f"{_sample(present)}); --overwrite clears only a previous run's files: "
+            "empty the folder or choose another"
+        )
     for name in [*listed, MANIFEST_NAME]:
         target = (out / name).resolve()
         if out.resolve() not in target.parents:
@@ -108,18 +111,22 @@ def _manifest_files(out: Path, option: str) -> list[str] | None:
     try:
         files = json.loads(path.read_text(encoding="utf-8"))["files"]
     except (OSError, ValueError, KeyError, TypeError):
-        raise ConfigError(f"{option}: {path} is not a manifest of aerial-manip (unreadable); "
-                          "empty the folder or choose another") from None
+        raise ConfigError(
+            f"{option}: {path} is not a manifest of aerial-manip (unreadable); empty the folder or choose another"
+        ) from None
     if not (isinstance(files, list) and all(isinstance(f, str) for f in files)):
-        raise ConfigError(f"{option}: {path}: \"files\" must be a list of names")
+        raise ConfigError(f'{option}: {path}: "files" must be a list of names')
     return files
 
 
 def folder_files(out) -> dict[str, int]:
     """Every file under ``out`` (but the manifest and partial files) -> its mtime, ns."""
     out = Path(out)
-    return {p.relative_to(out).as_posix(): p.stat().st_mtime_ns for p in out.rglob("*")
-            if not p.is_dir() and p.name != MANIFEST_NAME and ".partial" not in p.name}
+    return {
+        p.relative_to(out).as_posix(): p.stat().st_mtime_ns
+        for p in out.rglob("*")
+        if not p.is_dir() and p.name != MANIFEST_NAME and ".partial" not in p.name
+    }
 
 
 def write_manifest(out, *, argv: list[str], status: str, before: dict[str, int] | None = None) -> Path:
@@ -138,5 +145,12 @@ def _sample(names: list[str], count: int = 3) -> str:
     return head + (f" and {len(names) - count} more" if len(names) > count else "")
 
 
-__all__ = ["MANIFEST_NAME", "atomic_path", "folder_files", "prepare_out_dir", "write_json_atomic", "write_manifest",
-           "write_text_atomic"]
+__all__ = [
+    "MANIFEST_NAME",
+    "atomic_path",
+    "folder_files",
+    "prepare_out_dir",
+    "write_json_atomic",
+    "write_manifest",
+    "write_text_atomic",
+]

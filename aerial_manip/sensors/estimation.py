@@ -29,9 +29,29 @@ from aerial_manip.sensors.realistic import (
 # Error state of the navigation filter: δp (W, m), δv (W, m/s), δθ (body frame H, rad),
 # δb_g (rad/s), δb_a (m/s²), δc_a (the AHRS's roll-pitch-yaw error, rad), δc_p (the GPS
 # position's correlated error, W, m).
-ERROR_STATE_NAMES = ("p_x", "p_y", "p_z", "v_x", "v_y", "v_z", "theta_x", "theta_y", "theta_z",
-                     "b_g_x", "b_g_y", "b_g_z", "b_a_x", "b_a_y", "b_a_z", "c_a_roll", "c_a_pitch", "c_a_yaw",
-                     "c_p_x", "c_p_y", "c_p_z")
+ERROR_STATE_NAMES = (
+    "p_x",
+    "p_y",
+    "p_z",
+    "v_x",
+    "v_y",
+    "v_z",
+    "theta_x",
+    "theta_y",
+    "theta_z",
+    "b_g_x",
+    "b_g_y",
+    "b_g_z",
+    "b_a_x",
+    "b_a_y",
+    "b_a_z",
+    "c_a_roll",
+    "c_a_pitch",
+    "c_a_yaw",
+    "c_p_x",
+    "c_p_y",
+    "c_p_z",
+)
 N_ERROR = len(ERROR_STATE_NAMES)
 _P, _V, _TH, _BG, _BA, _CA, _CP = (slice(3 * i, 3 * i + 3) for i in range(7))
 # The nominal state vector: [t, p (3), v (3), R_WH (9, row-major), b_g (3), b_a (3), c_a (3),
@@ -110,16 +130,25 @@ class NavigationFilterConfig:
         """Raises ConfigError naming the first bad field (under ``path``) and its allowed range."""
         for name in ("gyro_bias_walk_rad_s_sqrt_s", "accel_bias_walk_m_s2_sqrt_s"):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
-        for name in ("process_noise_scale", "initial_position_std_m", "initial_velocity_std_m_s",
-                     "initial_attitude_std_rad", "stale_periods", "gps_gate_chi2"):
+        for name in (
+            "process_noise_scale",
+            "initial_position_std_m",
+            "initial_velocity_std_m_s",
+            "initial_attitude_std_rad",
+            "stale_periods",
+            "gps_gate_chi2",
+        ):
             check_positive(f"{path}.{name}", getattr(self, name))
         # Q from 0.5 (a notch wider than its frequency, eating the loops' band) to 100 (narrower
         # than 1 % of the rotor speed: a governor's speed changes would slip out of it).
         check_positive(f"{path}.vibration_notch_q", self.vibration_notch_q)
         if not 0.5 <= self.vibration_notch_q <= 100.0:
             fail(f"{path}.vibration_notch_q", f"must be in [0.5, 100], got {self.vibration_notch_q!r}")
-        if isinstance(self.gps_rejections_to_flag, bool) or not isinstance(self.gps_rejections_to_flag, int) \
-                or self.gps_rejections_to_flag < 1:
+        if (
+            isinstance(self.gps_rejections_to_flag, bool)
+            or not isinstance(self.gps_rejections_to_flag, int)
+            or self.gps_rejections_to_flag < 1
+        ):
             fail(f"{path}.gps_rejections_to_flag", f"must be an integer >= 1, got {self.gps_rejections_to_flag!r}")
         check_sensor_limits(path, self, "estimator")
 
@@ -198,9 +227,15 @@ class NavigationFilter(LeafSystem):
         - health
     """
 
-    def __init__(self, config: NavigationFilterConfig | None = None, *, imu: ImuConfig | None = None,
-                 gps: GpsConfig | None = None, gravity_m_s2: float = 9.81,
-                 rotor_speed_rad_s: float = DEFAULT_ROTOR_SPEED_RAD_S):
+    def __init__(
+        self,
+        config: NavigationFilterConfig | None = None,
+        *,
+        imu: ImuConfig | None = None,
+        gps: GpsConfig | None = None,
+        gravity_m_s2: float = 9.81,
+        rotor_speed_rad_s: float = DEFAULT_ROTOR_SPEED_RAD_S,
+    ):
         super().__init__()
         self._config = config if config is not None else NavigationFilterConfig()
         self._config.validate()
@@ -217,33 +252,62 @@ class NavigationFilter(LeafSystem):
         # is removed, not added to the noise.
         nyquist = math.pi * imu.rate_hz
         frequencies = [h * self._rotor_speed_rad_s for h in (1, 2) if h * self._rotor_speed_rad_s < 0.99 * nyquist]
-        self._notch = np.array([nav_kernel.notch_coefficients(f, imu.rate_hz, c.vibration_notch_q)
-                                for f in frequencies]).reshape(-1, 5) if c.vibration_notch else np.zeros((0, 5))
+        self._notch = (
+            np.array([nav_kernel.notch_coefficients(f, imu.rate_hz, c.vibration_notch_q) for f in frequencies]).reshape(
+                -1, 5
+            )
+            if c.vibration_notch
+            else np.zeros((0, 5))
+        )
         if c.vibration_notch:
             attitude_vibration2, velocity_vibration2 = np.zeros(3), np.zeros(3)
         # The Gauss–Markov errors: [τ_a, σ_a², τ_p, σ_p²] modelled, or folded into the white noise.
-        var_a, var_p = imu.angle_gm_std_rad ** 2, gps.position_gm_std_m ** 2
+        var_a, var_p = imu.angle_gm_std_rad**2, gps.position_gm_std_m**2
         modelled = c.correlated_errors
-        self._gm = np.array([imu.angle_gm_time_constant_s, var_a if modelled else 0.0,
-                             gps.position_gm_time_constant_s, var_p if modelled else 0.0])
-        white_p2 = gps.position_noise_std_m ** 2 + (0.0 if modelled else var_p)
-        self._R_gps = np.diag([white_p2] * 3 + list(gps.velocity_noise_std_m_s ** 2 + velocity_vibration2))
-        self._sigma_attitude2 = imu.angle_noise_std_rad ** 2 + (0.0 if modelled else var_a)
+        self._gm = np.array(
+            [
+                imu.angle_gm_time_constant_s,
+                var_a if modelled else 0.0,
+                gps.position_gm_time_constant_s,
+                var_p if modelled else 0.0,
+            ]
+        )
+        white_p2 = gps.position_noise_std_m**2 + (0.0 if modelled else var_p)
+        self._R_gps = np.diag([white_p2] * 3 + list(gps.velocity_noise_std_m_s**2 + velocity_vibration2))
+        self._sigma_attitude2 = imu.angle_noise_std_rad**2 + (0.0 if modelled else var_a)
         self._attitude_extra = np.ascontiguousarray(attitude_vibration2)
-        self._q_f = np.full(3, c.process_noise_scale * imu.accel_noise_std_m_s2 ** 2)
-        self._q_g = np.full(3, c.process_noise_scale * imu.gyro_noise_std_rad_s ** 2)
-        self._P0 = np.diag(np.repeat([c.initial_position_std_m, c.initial_velocity_std_m_s,
-                                      c.initial_attitude_std_rad, max(imu.gyro_bias_std_rad_s, 1e-6),
-                                      max(imu.accel_bias_std_m_s2, 1e-5), math.sqrt(self._gm[1]),
-                                      math.sqrt(self._gm[3])], 3) ** 2)
+        self._q_f = np.full(3, c.process_noise_scale * imu.accel_noise_std_m_s2**2)
+        self._q_g = np.full(3, c.process_noise_scale * imu.gyro_noise_std_rad_s**2)
+        self._P0 = np.diag(
+            np.repeat(
+                [
+                    c.initial_position_std_m,
+                    c.initial_velocity_std_m_s,
+                    c.initial_attitude_std_rad,
+                    max(imu.gyro_bias_std_rad_s, 1e-6),
+                    max(imu.accel_bias_std_m_s2, 1e-5),
+                    math.sqrt(self._gm[1]),
+                    math.sqrt(self._gm[3]),
+                ],
+                3,
+            )
+            ** 2
+        )
         # The first AHRS attitude and GPS fix set θ and p, so their errors start as minus the
         # sensors' correlated ones: Cov(δp, δc_p) = −σ_p², Cov(δθ, δc_a) ≈ −σ_a² (E ≈ I near
         # level), each capped by the prior's variance so that P0 stays positive semi-definite.
         for state, error, variance in ((_P, _CP, self._gm[3]), (_TH, _CA, self._gm[1])):
             cross = -min(variance, self._P0[state, state][0, 0]) * np.eye(3)
             self._P0[state, error], self._P0[error, state] = cross, cross
-        ports = dict(imu_attitude=3, imu_body_rates=3, imu_specific_force=3, imu_sample_time=1, gps_position=3,
-                     gps_velocity=3, gps_sample_time=1)
+        ports = dict(
+            imu_attitude=3,
+            imu_body_rates=3,
+            imu_specific_force=3,
+            imu_sample_time=1,
+            gps_position=3,
+            gps_velocity=3,
+            gps_sample_time=1,
+        )
         self._in = {name: self.DeclareVectorInputPort(name, size) for name, size in ports.items()}
         # [initialised, last IMU time, last GPS time, entries in the history, fixes rejected
         # in a row, last fix applied or rejected at (s), the history's newest row]; the last
@@ -265,13 +329,20 @@ class NavigationFilter(LeafSystem):
         self._biases_index = self.DeclareDiscreteState(6)
         # The filter's arithmetic, compiled (nav_kernel: the same numbers as NumPy's).
         nav_kernel.warm_up()
-        self._bias_walks = (c.gyro_bias_walk_rad_s_sqrt_s ** 2, c.accel_bias_walk_m_s2_sqrt_s ** 2)
+        self._bias_walks = (c.gyro_bias_walk_rad_s_sqrt_s**2, c.accel_bias_walk_m_s2_sqrt_s**2)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period_s, 0.0, self._on_update)
-        status, history = self.discrete_state_ticket(self._status_index), self.discrete_state_ticket(self._history_index)
+        status, history = (
+            self.discrete_state_ticket(self._status_index),
+            self.discrete_state_ticket(self._history_index),
+        )
         # The newest estimate predicted to the current time: it changes with time between
         # the updates, so it is computed when read (a compiled kernel), not held.
-        self.DeclareVectorOutputPort("fuselage_state", FUSELAGE_STATE_SIZE, self._calc_state,
-                                     prerequisites_of_calc={status, history, self.time_ticket()})
+        self.DeclareVectorOutputPort(
+            "fuselage_state",
+            FUSELAGE_STATE_SIZE,
+            self._calc_state,
+            prerequisites_of_calc={status, history, self.time_ticket()},
+        )
         self.DeclareStateOutputPort("covariance", self._covariance_index)
         self.DeclareStateOutputPort("biases", self._biases_index)
         self.DeclareVectorOutputPort("health", 3, self._calc_health, prerequisites_of_calc={status, self.time_ticket()})
@@ -287,15 +358,18 @@ class NavigationFilter(LeafSystem):
             status = state_or_context.get_discrete_state(self._status_index).get_value()
             rows = state_or_context.get_discrete_state(self._history_index).get_value()
         else:
-            status, rows = state_or_context.get_value(self._status_index), state_or_context.get_value(self._history_index)
+            status, rows = (
+                state_or_context.get_value(self._status_index),
+                state_or_context.get_value(self._history_index),
+            )
         rows = rows.reshape(self._history, self._entry_size)
         return rows[(int(status[6]) + np.arange(self._history)) % self._history].copy()
 
     @staticmethod
     def _unpack(entry):
         nominal = entry[:N_NOMINAL]
-        P = entry[N_NOMINAL:N_NOMINAL + N_ERROR * N_ERROR].reshape(N_ERROR, N_ERROR)
-        return nominal, P, entry[N_NOMINAL + N_ERROR * N_ERROR:]
+        P = entry[N_NOMINAL : N_NOMINAL + N_ERROR * N_ERROR].reshape(N_ERROR, N_ERROR)
+        return nominal, P, entry[N_NOMINAL + N_ERROR * N_ERROR :]
 
     @staticmethod
     def _pack(nominal, P, imu_sample):
@@ -303,8 +377,13 @@ class NavigationFilter(LeafSystem):
 
     def _imu_sample(self, context) -> np.ndarray:
         """The raw IMU sample [body rates, specific force, rpy] (a new array)."""
-        return np.concatenate([self._in["imu_body_rates"].Eval(context), self._in["imu_specific_force"].Eval(context),
-                               self._in["imu_attitude"].Eval(context)])
+        return np.concatenate(
+            [
+                self._in["imu_body_rates"].Eval(context),
+                self._in["imu_specific_force"].Eval(context),
+                self._in["imu_attitude"].Eval(context),
+            ]
+        )
 
     def _notched(self, state, imu: np.ndarray, *, first: bool) -> np.ndarray:
         """``imu`` with its rates and specific force through the notches (in place)."""
@@ -320,8 +399,15 @@ class NavigationFilter(LeafSystem):
         state.get_mutable_value(self._last_imu_index)[:] = imu
         imu = self._notched(state, imu, first=True)
         t = float(self._in["imu_sample_time"].Eval(context)[0])
-        nominal = np.concatenate([[t], self._in["gps_position"].Eval(context), self._in["gps_velocity"].Eval(context),
-                                  rotation_WH(imu[6:9]).ravel(), np.zeros(12)])
+        nominal = np.concatenate(
+            [
+                [t],
+                self._in["gps_position"].Eval(context),
+                self._in["gps_velocity"].Eval(context),
+                rotation_WH(imu[6:9]).ravel(),
+                np.zeros(12),
+            ]
+        )
         rows = state.get_mutable_value(self._history_index).reshape(self._history, self._entry_size)
         rows[:] = self._pack(nominal, self._P0, imu)
         gps_time = float(self._in["gps_sample_time"].Eval(context)[0])
@@ -333,7 +419,7 @@ class NavigationFilter(LeafSystem):
         return np.concatenate([self._in["gps_position"].Eval(context), self._in["gps_velocity"].Eval(context)])
 
     def _publish(self, state, entry):
-        state.get_mutable_value(self._covariance_index)[:] = entry[N_NOMINAL:N_NOMINAL + N_ERROR * N_ERROR]
+        state.get_mutable_value(self._covariance_index)[:] = entry[N_NOMINAL : N_NOMINAL + N_ERROR * N_ERROR]
         state.get_mutable_value(self._biases_index)[:] = entry[16:22]
 
     def _on_update(self, context, state):
@@ -375,10 +461,19 @@ class NavigationFilter(LeafSystem):
         """The entry after ``entry`` (propagated with the new IMU sample over ``dt``, the
         attitude measured), written into ``out``."""
         if self._config.attitude_measurement:  # propagate and attitude_update, two kernel calls
-            nominal, P, M, cos_angle = nav_kernel.step_prepare(entry, imu, dt, self._g_W, self._q_f, self._q_g,
-                                                               *self._bias_walks, self._gm)
-            nav_kernel.step_finish(nominal, P, M, float(np.arccos(np.float64(cos_angle))), imu,
-                                   self._sigma_attitude2, self._attitude_extra, out)
+            nominal, P, M, cos_angle = nav_kernel.step_prepare(
+                entry, imu, dt, self._g_W, self._q_f, self._q_g, *self._bias_walks, self._gm
+            )
+            nav_kernel.step_finish(
+                nominal,
+                P,
+                M,
+                float(np.arccos(np.float64(cos_angle))),
+                imu,
+                self._sigma_attitude2,
+                self._attitude_extra,
+                out,
+            )
             return
         nominal, P, previous = self._unpack(entry)
         nominal, P = self.propagate(nominal, P, previous, imu, dt)
@@ -399,29 +494,52 @@ class NavigationFilter(LeafSystem):
         nominal, P = self.gps_update(nominal, P, position, velocity)
         nav_kernel.pack(nominal, P, imu, rows[order[j]])
         for i in range(j - 1, -1, -1):  # newer entries, oldest first
-            self._step(rows[order[i + 1]], rows[order[i], N_NOMINAL + N_ERROR * N_ERROR:].copy(),
-                       rows[order[i], 0] - rows[order[i + 1], 0], rows[order[i]])
+            self._step(
+                rows[order[i + 1]],
+                rows[order[i], N_NOMINAL + N_ERROR * N_ERROR :].copy(),
+                rows[order[i], 0] - rows[order[i + 1], 0],
+                rows[order[i]],
+            )
         return "applied"
 
     # -- the filter's maths (pure functions of their arguments; compiled in nav_kernel) ----
     def propagate(self, nominal, P, imu_previous, imu, dt: float):
         """(nominal, P) propagated over ``dt`` with the trapezoid of two IMU samples."""
-        return nav_kernel.propagate(np.ascontiguousarray(nominal, float), np.ascontiguousarray(P, float),
-                                    np.ascontiguousarray(imu_previous, float), np.ascontiguousarray(imu, float),
-                                    float(dt), self._g_W, self._q_f, self._q_g, *self._bias_walks, self._gm)
+        return nav_kernel.propagate(
+            np.ascontiguousarray(nominal, float),
+            np.ascontiguousarray(P, float),
+            np.ascontiguousarray(imu_previous, float),
+            np.ascontiguousarray(imu, float),
+            float(dt),
+            self._g_W,
+            self._q_f,
+            self._q_g,
+            *self._bias_walks,
+            self._gm,
+        )
 
     def gps_update(self, nominal, P, position, velocity):
         """The filter's nominal state and covariance corrected by one GPS fix (position m,
         velocity m/s, both in W): (nominal, P)."""
-        return nav_kernel.gps_update(np.ascontiguousarray(nominal, float), np.ascontiguousarray(P, float),
-                                     np.ascontiguousarray(position, float), np.ascontiguousarray(velocity, float),
-                                     self._R_gps)
+        return nav_kernel.gps_update(
+            np.ascontiguousarray(nominal, float),
+            np.ascontiguousarray(P, float),
+            np.ascontiguousarray(position, float),
+            np.ascontiguousarray(velocity, float),
+            self._R_gps,
+        )
 
     def gps_nis(self, nominal, P, position, velocity) -> float:
         """The fix's normalised innovation squared rᵀ (H P Hᵀ + R)⁻¹ r (χ²(6) when consistent)."""
-        return float(nav_kernel.gps_nis(np.ascontiguousarray(nominal, float), np.ascontiguousarray(P, float),
-                                        np.ascontiguousarray(position, float), np.ascontiguousarray(velocity, float),
-                                        self._R_gps))
+        return float(
+            nav_kernel.gps_nis(
+                np.ascontiguousarray(nominal, float),
+                np.ascontiguousarray(P, float),
+                np.ascontiguousarray(position, float),
+                np.ascontiguousarray(velocity, float),
+                self._R_gps,
+            )
+        )
 
     def attitude_update(self, nominal, P, rpy_measured):
         """The filter's nominal state and covariance corrected by the IMU's measured attitude
@@ -430,16 +548,18 @@ class NavigationFilter(LeafSystem):
         M, cos_angle = nav_kernel.attitude_prepare(nominal, rpy)
         # NumPy's arccos (a SIMD routine, not libm's): the residual's angle as so3_log takes it.
         angle = float(np.arccos(np.float64(cos_angle)))
-        return nav_kernel.attitude_finish(nominal, np.ascontiguousarray(P, float), M, angle, rpy,
-                                          self._sigma_attitude2, self._attitude_extra)
+        return nav_kernel.attitude_finish(
+            nominal, np.ascontiguousarray(P, float), M, angle, rpy, self._sigma_attitude2, self._attitude_extra
+        )
 
     # -- outputs ------------------------------------------------------------------------
     def estimate(self, context):
         """(nominal state, P, the newest IMU sample) in this system's ``context``."""
         newest = int(context.get_discrete_state(self._status_index).GetAtIndex(6))
         start = newest * self._entry_size
-        return self._unpack(context.get_discrete_state(self._history_index).get_value()[
-            start:start + self._entry_size].copy())
+        return self._unpack(
+            context.get_discrete_state(self._history_index).get_value()[start : start + self._entry_size].copy()
+        )
 
     def initialised(self, context) -> bool:
         """Whether the filter has taken its first samples (before that it outputs the raw ones)."""
@@ -450,12 +570,19 @@ class NavigationFilter(LeafSystem):
         status = values.get_value(self._status_index)
         if status[0] < 0.5:  # before the first update: the raw samples
             rpy = self._in["imu_attitude"].Eval(context)
-            output.SetFromVector(np.concatenate([rpy, self._in["gps_position"].Eval(context),
-                                                 rotation_WH(rpy) @ self._in["imu_body_rates"].Eval(context),
-                                                 self._in["gps_velocity"].Eval(context)]))
+            output.SetFromVector(
+                np.concatenate(
+                    [
+                        rpy,
+                        self._in["gps_position"].Eval(context),
+                        rotation_WH(rpy) @ self._in["imu_body_rates"].Eval(context),
+                        self._in["gps_velocity"].Eval(context),
+                    ]
+                )
+            )
             return
         start = int(status[6]) * self._entry_size
-        entry = values.get_value(self._history_index)[start:start + self._entry_size]
+        entry = values.get_value(self._history_index)[start : start + self._entry_size]
         nav_kernel.predict(entry, context.get_time(), self._g_W, output.get_mutable_value())
 
     def health(self, context) -> np.ndarray:
@@ -491,16 +618,22 @@ class TargetTrackerConfig:
 
     def validate(self, path: str = "tracker") -> None:
         """Raises ConfigError naming the first bad field (under ``path``) and its allowed range."""
-        for name in ("target_walk_m_sqrt_s", "velocity_error_walk_m_s_sqrt_s", "initial_velocity_error_std_m_s",
-                     "initial_std_m"):
+        for name in (
+            "target_walk_m_sqrt_s",
+            "velocity_error_walk_m_s_sqrt_s",
+            "initial_velocity_error_std_m_s",
+            "initial_std_m",
+        ):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
         check_positive(f"{path}.max_age_s", self.max_age_s)
         check_sensor_limits(path, self, "tracker")
 
 
 # The tracker's points: (camera-frame input, its tracking flag, outputs p, v, valid).
-_TRACKED_POINTS = (("p_CT", "tracking", "p_HT", "v_HT", "valid"),
-                   ("p_CF", "fixing_tracking", "p_HF", "v_HF", "fixing_valid"))
+_TRACKED_POINTS = (
+    ("p_CT", "tracking", "p_HT", "v_HT", "valid"),
+    ("p_CF", "fixing_tracking", "p_HF", "v_HF", "fixing_valid"),
+)
 _N_TRACKER = 3 * len(_TRACKED_POINTS) + 3
 
 
@@ -554,8 +687,14 @@ class TargetTracker(LeafSystem):
         - covariance
     """
 
-    def __init__(self, X_HC, config: TargetTrackerConfig | None = None, *, vision: VisionConfig | None = None,
-                 period_s: float = 0.005):
+    def __init__(
+        self,
+        X_HC,
+        config: TargetTrackerConfig | None = None,
+        *,
+        vision: VisionConfig | None = None,
+        period_s: float = 0.005,
+    ):
         super().__init__()
         self._config = config if config is not None else TargetTrackerConfig()
         self._config.validate()
@@ -565,8 +704,9 @@ class TargetTracker(LeafSystem):
         self._period_s = float(period_s)
         n, _ = split_latency(self._vision.latency_s, self._period_s)
         self._history = n + 4
-        ports = dict(p_CT=3, tracking=1, p_CF=3, fixing_tracking=1, vision_sample_time=1,
-                     fuselage_state=FUSELAGE_STATE_SIZE)
+        ports = dict(
+            p_CT=3, tracking=1, p_CF=3, fixing_tracking=1, vision_sample_time=1, fuselage_state=FUSELAGE_STATE_SIZE
+        )
         self._in = {name: self.DeclareVectorInputPort(name, size) for name, size in ports.items()}
         points = len(_TRACKED_POINTS)
         # [sample time of the last frame seen, poses recorded, per point: initialised,
@@ -574,7 +714,7 @@ class TargetTracker(LeafSystem):
         self._status_index = self.DeclareDiscreteState(np.r_[-math.inf, 0.0, np.tile([0.0, -math.inf], points)])
         # [x (9), P (81)]
         P0 = np.zeros((_N_TRACKER, _N_TRACKER))
-        P0[-3:, -3:] = self._config.initial_velocity_error_std_m_s ** 2 * np.eye(3)
+        P0[-3:, -3:] = self._config.initial_velocity_error_std_m_s**2 * np.eye(3)
         self._filter_index = self.DeclareDiscreteState(np.r_[np.zeros(_N_TRACKER), P0.ravel()])
         # Poses of H, newest first: [t, R_WH (9), d_W (3)], d_W the integral of v̂_WH (a
         # displacement of H relative to an arbitrary origin, free of the GPS position).
@@ -584,12 +724,18 @@ class TargetTracker(LeafSystem):
         state = {self.all_state_ticket()}
         for i, (_, _, p_name, v_name, valid_name) in enumerate(_TRACKED_POINTS):
             self.DeclareVectorOutputPort(p_name, 3, self._position_calc(i), prerequisites_of_calc=state)
-            self.DeclareVectorOutputPort(v_name, 3, self._velocity_calc(i),
-                                         prerequisites_of_calc=state | {self._in["fuselage_state"].ticket()})
-            self.DeclareVectorOutputPort(valid_name, 1, self._valid_calc(i),
-                                         prerequisites_of_calc=state | {self.time_ticket()})
-        self.DeclareVectorOutputPort("covariance", 9, lambda c, o: o.SetFromVector(self._filter(c)[1][0:3, 0:3].ravel()),
-                                     prerequisites_of_calc=state)
+            self.DeclareVectorOutputPort(
+                v_name, 3, self._velocity_calc(i), prerequisites_of_calc=state | {self._in["fuselage_state"].ticket()}
+            )
+            self.DeclareVectorOutputPort(
+                valid_name, 1, self._valid_calc(i), prerequisites_of_calc=state | {self.time_ticket()}
+            )
+        self.DeclareVectorOutputPort(
+            "covariance",
+            9,
+            lambda c, o: o.SetFromVector(self._filter(c)[1][0:3, 0:3].ravel()),
+            prerequisites_of_calc=state,
+        )
 
     def _filter(self, context):
         v = context.get_discrete_state(self._filter_index).CopyToVector()
@@ -597,7 +743,8 @@ class TargetTracker(LeafSystem):
 
     def _position_calc(self, i):
         return lambda context, output: output.SetFromVector(
-            context.get_discrete_state(self._filter_index).get_value()[3 * i:3 * i + 3])
+            context.get_discrete_state(self._filter_index).get_value()[3 * i : 3 * i + 3]
+        )
 
     def _velocity_calc(self, i):
         def calc(context, output):
@@ -605,7 +752,8 @@ class TargetTracker(LeafSystem):
             s = self._in["fuselage_state"].Eval(context)
             R_WH, u = body_rates(s)
             # cross3: numpy.cross's arithmetic (two products, one difference) without its overhead
-            output.SetFromVector(-R_WH.T @ (s[9:12] - x[-3:]) - cross3(u, x[3 * i:3 * i + 3]))
+            output.SetFromVector(-R_WH.T @ (s[9:12] - x[-3:]) - cross3(u, x[3 * i : 3 * i + 3]))
+
         return calc
 
     def _valid_calc(self, i):
@@ -614,14 +762,16 @@ class TargetTracker(LeafSystem):
             initialised, fused_time = status[2 + 2 * i] > 0.5, status[3 + 2 * i]
             fresh = initialised and context.get_time() - fused_time <= self._config.max_age_s
             output.SetFromVector([1.0 if fresh else 0.0])
+
         return calc
 
     def _measurement_noise(self, z) -> np.ndarray:
         v = self._vision
         distance2 = float(z @ z)
         direction = z / math.sqrt(distance2) if distance2 > 0 else np.zeros(3)
-        return v.position_noise_std_m ** 2 * np.eye(3) + v.orientation_noise_std_rad ** 2 * distance2 * (
-            np.eye(3) - np.outer(direction, direction))
+        return v.position_noise_std_m**2 * np.eye(3) + v.orientation_noise_std_rad**2 * distance2 * (
+            np.eye(3) - np.outer(direction, direction)
+        )
 
     def _on_update(self, context, state):
         status = state.get_mutable_value(self._status_index)
@@ -651,10 +801,18 @@ class TargetTracker(LeafSystem):
         """The points carried from the previous pose of H to the current one (compiled:
         ``nav_kernel.tracker_carry``)."""
         c = self._config
-        return nav_kernel.tracker_carry(np.ascontiguousarray(x, float), np.ascontiguousarray(P, float),
-                                        float(status[2]), float(status[4]), R_WH, np.ascontiguousarray(previous_R),
-                                        np.ascontiguousarray(v_W, float), float(dt), c.target_walk_m_sqrt_s ** 2,
-                                        c.velocity_error_walk_m_s_sqrt_s ** 2)
+        return nav_kernel.tracker_carry(
+            np.ascontiguousarray(x, float),
+            np.ascontiguousarray(P, float),
+            float(status[2]),
+            float(status[4]),
+            R_WH,
+            np.ascontiguousarray(previous_R),
+            np.ascontiguousarray(v_W, float),
+            float(dt),
+            c.target_walk_m_sqrt_s**2,
+            c.velocity_error_walk_m_s_sqrt_s**2,
+        )
 
     def _fuse(self, i, x, P, status, poses, frame_time, p_C, R_WH, d_W, t):
         """The frame of point ``i`` seen at ``frame_time`` carried to now and fused (or,
@@ -674,7 +832,7 @@ class TargetTracker(LeafSystem):
         if status[2 + 2 * i] < 0.5:  # the point's first frame: its estimate starts there
             x[block] = z - H[:, -3:] @ x[-3:]
             P[block, :], P[:, block] = 0.0, 0.0
-            P[block, block] = R_meas + self._config.initial_std_m ** 2 * np.eye(3)
+            P[block, block] = R_meas + self._config.initial_std_m**2 * np.eye(3)
         else:
             S = H @ P @ H.T + R_meas
             K = np.linalg.solve(S, H @ P).T

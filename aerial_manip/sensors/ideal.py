@@ -39,9 +39,11 @@ def ForceTorqueSensor_(T):
             LeafSystem_[T].__init__(self, converter)
             self._weld_joint_index = int(weld_joint_index)
             self._reaction_forces_port = self.DeclareAbstractInputPort(
-                "reaction_forces", Value[List[SpatialForce_[T]]]([]))
+                "reaction_forces", Value[List[SpatialForce_[T]]]([])
+            )
             self._wrench_port = self.DeclareVectorOutputPort(
-                "wrench", 6, self._calc_wrench, prerequisites_of_calc={self.all_input_ports_ticket()})
+                "wrench", 6, self._calc_wrench, prerequisites_of_calc={self.all_input_ports_ticket()}
+            )
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._weld_joint_index, converter=converter)

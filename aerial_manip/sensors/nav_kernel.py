@@ -212,8 +212,8 @@ def gps_update(nominal, P, position, velocity, R_gps):
 def predict(entry, t, g_W, out):
     """The fuselage state [rpy, p, R ω, v] of the newest entry predicted to ``t``, into
     ``out`` (12), as ``NavigationFilter._calc_state``."""
-    omega = entry[_IMU_START:_IMU_START + 3] - entry[16:19]
-    f = entry[_IMU_START + 3:_IMU_START + 6] - entry[19:22]
+    omega = entry[_IMU_START : _IMU_START + 3] - entry[16:19]
+    f = entry[_IMU_START + 3 : _IMU_START + 6] - entry[19:22]
     R = entry[7:16].copy().reshape(3, 3)
     dt = max(0.0, t - entry[0])
     a = R @ f + g_W
@@ -232,8 +232,9 @@ def step_prepare(entry, imu, dt, g_W, q_f, q_g, q_bg, q_ba, gm):
     """The newest entry propagated with the new IMU sample over ``dt``, and
     ``attitude_prepare`` of it: (nominal, P, M, cos_angle)."""
     P = entry[_P_START:_IMU_START].copy().reshape(N_ERROR, N_ERROR)
-    nominal, P = propagate(entry[0:N_NOMINAL].copy(), P, entry[_IMU_START:].copy(), imu, dt, g_W, q_f, q_g, q_bg,
-                           q_ba, gm)
+    nominal, P = propagate(
+        entry[0:N_NOMINAL].copy(), P, entry[_IMU_START:].copy(), imu, dt, g_W, q_f, q_g, q_bg, q_ba, gm
+    )
     M, cos_angle = attitude_prepare(nominal, imu[6:9].copy())
     return nominal, P, M, cos_angle
 
@@ -265,11 +266,11 @@ def tracker_carry(x, P, carried_0, carried_1, R_WH, previous_R, v_W, dt, q_targe
     x = x.copy()
     for i in range(2):
         if (carried_0 if i == 0 else carried_1) > 0.5:
-            x[3 * i:3 * i + 3] = R_rel @ x[3 * i:3 * i + 3].copy() - R_WH.T @ (v_W - x[n - 3:]) * dt
-            F[3 * i:3 * i + 3, 3 * i:3 * i + 3] = R_rel
-            F[3 * i:3 * i + 3, n - 3:] = R_WH.T * dt
-            q[3 * i:3 * i + 3] = q_target * dt
-    q[n - 3:] = q_velocity * dt
+            x[3 * i : 3 * i + 3] = R_rel @ x[3 * i : 3 * i + 3].copy() - R_WH.T @ (v_W - x[n - 3 :]) * dt
+            F[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = R_rel
+            F[3 * i : 3 * i + 3, n - 3 :] = R_WH.T * dt
+            q[3 * i : 3 * i + 3] = q_target * dt
+    q[n - 3 :] = q_velocity * dt
     P = F @ P @ F.T + np.diag(q)
     return x, 0.5 * (P + P.T)
 
@@ -293,8 +294,13 @@ def notch_apply(coefficients, state, x, first):
     state starts at the steady state of a constant input x (no start-up transient)."""
     n = x.size
     for k in range(coefficients.shape[0]):
-        b0, b1, b2, a1, a2 = (coefficients[k, 0], coefficients[k, 1], coefficients[k, 2], coefficients[k, 3],
-                              coefficients[k, 4])
+        b0, b1, b2, a1, a2 = (
+            coefficients[k, 0],
+            coefficients[k, 1],
+            coefficients[k, 2],
+            coefficients[k, 3],
+            coefficients[k, 4],
+        )
         for i in range(n):
             j = 2 * (k * n + i)
             u = x[i]

@@ -79,11 +79,20 @@ from aerial_manip.physics.faults import FaultWindow
 from aerial_manip.sensors import sensor_kernel
 
 __all__ = [
-    "ImuConfig", "GpsConfig", "FtSensorConfig", "JointSensorConfig", "VisionConfig", "SensorsConfig",
-    "ImuSensor", "GpsSensor", "RealisticForceTorqueSensor", "JointSensors", "VisionSensor",
-    "CameraPose", "split_latency",
+    "ImuConfig",
+    "GpsConfig",
+    "FtSensorConfig",
+    "JointSensorConfig",
+    "VisionConfig",
+    "SensorsConfig",
+    "ImuSensor",
+    "GpsSensor",
+    "RealisticForceTorqueSensor",
+    "JointSensors",
+    "VisionSensor",
+    "CameraPose",
+    "split_latency",
 ]
-
 
 
 def _check_rate_and_latency(path: str, rate_hz: float, latency_s: float) -> None:
@@ -94,6 +103,7 @@ def _check_rate_and_latency(path: str, rate_hz: float, latency_s: float) -> None
 # ---------------------------------------------------------------------------------------------
 # Configuration
 # ---------------------------------------------------------------------------------------------
+
 
 @dataclass
 class ImuConfig:
@@ -159,8 +169,14 @@ class ImuConfig:
     def validate(self, path: str = "sensors.imu") -> None:
         """Raises ConfigError naming the first bad field (under ``path``) and its allowed range."""
         _check_rate_and_latency(path, self.rate_hz, self.latency_s)
-        for name in ("angle_noise_std_rad", "angle_gm_std_rad", "gyro_noise_std_rad_s", "gyro_bias_std_rad_s",
-                     "accel_noise_std_m_s2", "accel_bias_std_m_s2"):
+        for name in (
+            "angle_noise_std_rad",
+            "angle_gm_std_rad",
+            "gyro_noise_std_rad_s",
+            "gyro_bias_std_rad_s",
+            "accel_noise_std_m_s2",
+            "accel_bias_std_m_s2",
+        ):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
         _check_time_constant(f"{path}.angle_gm_time_constant_s", self.angle_gm_time_constant_s)
         check_finite_vector(f"{path}.gyro_bias_rad_s", self.gyro_bias_rad_s, 3)
@@ -174,15 +190,24 @@ class ImuConfig:
     def vibration_amplitudes(self) -> np.ndarray:
         """(2, 6): rows 1/rev, 2/rev; columns the body rates (rad/s), then the specific
         force (m/s²), in H."""
-        return np.array([np.r_[self.vibration_gyro_1rev_rad_s, self.vibration_accel_1rev_m_s2],
-                         np.r_[self.vibration_gyro_2rev_rad_s, self.vibration_accel_2rev_m_s2]], float)
+        return np.array(
+            [
+                np.r_[self.vibration_gyro_1rev_rad_s, self.vibration_accel_1rev_m_s2],
+                np.r_[self.vibration_gyro_2rev_rad_s, self.vibration_accel_2rev_m_s2],
+            ],
+            float,
+        )
 
 
 # The rotor speed of an IMU built without one, rad/s: the airframes' (both 104.7, 1000 rpm).
 DEFAULT_ROTOR_SPEED_RAD_S = ROTOR_BLADES["main_tail"].speed_rad_s
 # The IMU's vibration amplitudes (ImuConfig), each a 3-vector in H.
-VIBRATION_FIELDS = ("vibration_accel_1rev_m_s2", "vibration_accel_2rev_m_s2", "vibration_gyro_1rev_rad_s",
-                    "vibration_gyro_2rev_rad_s")
+VIBRATION_FIELDS = (
+    "vibration_accel_1rev_m_s2",
+    "vibration_accel_2rev_m_s2",
+    "vibration_gyro_1rev_rad_s",
+    "vibration_gyro_2rev_rad_s",
+)
 # The longest correlation time of a Gauss–Markov error, s: a day. Any longer is a constant
 # over every run here (a mission lasts a minute); the lower bound is > 0 (a τ below the
 # sample period is white noise, which is allowed: φ = exp(−T/τ) → 0).
@@ -265,8 +290,10 @@ class FtSensorConfig:
         check_sensor_limits(path, self, "ft")
         check_positive(f"{path}.cutoff_hz", self.cutoff_hz)
         if math.isfinite(self.rate_hz) and self.cutoff_hz >= self.rate_hz / 2:
-            fail(f"{path}.cutoff_hz", f"must be below the Nyquist frequency rate_hz / 2 = "
-                                       f"{self.rate_hz / 2}, got {self.cutoff_hz}")
+            fail(
+                f"{path}.cutoff_hz",
+                f"must be below the Nyquist frequency rate_hz / 2 = {self.rate_hz / 2}, got {self.cutoff_hz}",
+            )
 
 
 @dataclass
@@ -358,6 +385,7 @@ def _check_seed(path: str, seed) -> None:
 # Machinery shared by the sensors
 # ---------------------------------------------------------------------------------------------
 
+
 def split_latency(latency_s: float, period_s: float) -> tuple[int, float]:
     """``latency_s = n · period_s + r`` with ``0 <= r < period_s``: returns ``(n, r)``.
 
@@ -405,10 +433,21 @@ class _SampledSensor(LeafSystem):
     # The primary channel that a bias, drift or saturation fault acts on: (output, slice).
     _FAULT_CHANNELS: tuple = ()
 
-    def __init__(self, *, rate_hz: float, latency_s: float, sample_size: int,
-                 outputs: dict[str, int], noise_size: int, seed: int, stream: str,
-                 faults: tuple[FaultWindow, ...] = (), memory_size: int = 0,
-                 gm_std=(), gm_time_constant_s: float = math.inf):
+    def __init__(
+        self,
+        *,
+        rate_hz: float,
+        latency_s: float,
+        sample_size: int,
+        outputs: dict[str, int],
+        noise_size: int,
+        seed: int,
+        stream: str,
+        faults: tuple[FaultWindow, ...] = (),
+        memory_size: int = 0,
+        gm_std=(),
+        gm_time_constant_s: float = math.inf,
+    ):
         LeafSystem.__init__(self)
         _check_seed("seed", seed)
         self._no_noise = np.zeros(0)
@@ -419,8 +458,9 @@ class _SampledSensor(LeafSystem):
         self._noise = _GaussianStream(seed, stream, noise_size)
         self._faults = tuple(faults)
         # Extra latency faults: whole periods (rounded up), the buffer that much deeper.
-        self._latency_faults = [(w, math.ceil(w.magnitude / self._period_s - 1e-9)) for w in self._faults
-                                if w.kind == "latency"]
+        self._latency_faults = [
+            (w, math.ceil(w.magnitude / self._period_s - 1e-9)) for w in self._faults if w.kind == "latency"
+        ]
         # The windows judged at the sample time (all but latency); none: the plain path.
         self._sample_faults = tuple(w for w in self._faults if w.kind != "latency")
         depth = self._delay_samples + 1 + max([n for _, n in self._latency_faults], default=0)
@@ -447,8 +487,9 @@ class _SampledSensor(LeafSystem):
             index = self.DeclareDiscreteState(size)
             self._output_indices[name] = index
             self.DeclareStateOutputPort(name, index)
-        self._output_items = tuple((name, index) for name, index in self._output_indices.items()
-                                   if name != "sample_time")
+        self._output_items = tuple(
+            (name, index) for name, index in self._output_indices.items() if name != "sample_time"
+        )
         self._sample_time_index = self._output_indices["sample_time"]
         # The compiled plain path (sensor_kernel.sample_plain), for a sensor with no faults
         # and one event a sample: the subclass sets ``(bias, has_bias, std)`` over the
@@ -489,8 +530,9 @@ class _SampledSensor(LeafSystem):
         state) is the conditioner's own."""
         return sample
 
-    def _emit(self, delayed: np.ndarray, noise: np.ndarray, count: int, state,
-              correlated: np.ndarray) -> dict[str, np.ndarray]:
+    def _emit(
+        self, delayed: np.ndarray, noise: np.ndarray, count: int, state, correlated: np.ndarray
+    ) -> dict[str, np.ndarray]:
         """The outputs from the delayed sample (a read-only view: do not write into it), the
         noise draw and the Gauss–Markov errors of the sample's first entries (a view);
         ``count``: the output updates so far, this one included."""
@@ -498,13 +540,13 @@ class _SampledSensor(LeafSystem):
 
     # Events.
     def _rows(self, internal: np.ndarray) -> np.ndarray:
-        return internal[self._rows_start:].reshape(self._depth, self._sample_size + 1)
+        return internal[self._rows_start :].reshape(self._depth, self._sample_size + 1)
 
     def _on_initialize(self, context, state):
         internal = state.get_mutable_value(self._internal_index)
         sample = self._condition(self._measure(context), internal[self._memory], first=True)
         rows = self._rows(internal)
-        rows[:, :self._sample_size] = sample
+        rows[:, : self._sample_size] = sample
         rows[:, self._sample_size] = context.get_time()
         internal[1] = 0.0
         self._write_output(internal, state, context.get_time())
@@ -520,11 +562,25 @@ class _SampledSensor(LeafSystem):
         if self._plain is not None and not self._faults:
             k = int(internal[0])
             bias, has_bias, std = self._plain
-            sensor_kernel.sample_plain(internal, self._rows_start, self._depth, self._delay_samples,
-                                       self._plain_measure(context), context.get_time(), self._plain_alpha, bias,
-                                       has_bias, std, self._noise(k), self._second_noise(k + 1), self._gm_start,
-                                       self._gm_phi, self._gm_drive, self._gm_noise(k),
-                                       tuple([state.get_mutable_value(i) for i in self._plain_outputs]))
+            sensor_kernel.sample_plain(
+                internal,
+                self._rows_start,
+                self._depth,
+                self._delay_samples,
+                self._plain_measure(context),
+                context.get_time(),
+                self._plain_alpha,
+                bias,
+                has_bias,
+                std,
+                self._noise(k),
+                self._second_noise(k + 1),
+                self._gm_start,
+                self._gm_phi,
+                self._gm_drive,
+                self._gm_noise(k),
+                tuple([state.get_mutable_value(i) for i in self._plain_outputs]),
+            )
             return
         t = self._push(context, internal)
         self._write_output(internal, state, t)
@@ -537,8 +593,11 @@ class _SampledSensor(LeafSystem):
         return self._no_noise
 
     def _set_plain(self, bias, has_bias, std):
-        self._plain = (np.ascontiguousarray(bias, float), np.ascontiguousarray(has_bias, np.bool_),
-                       np.ascontiguousarray(std, float))
+        self._plain = (
+            np.ascontiguousarray(bias, float),
+            np.ascontiguousarray(has_bias, np.bool_),
+            np.ascontiguousarray(std, float),
+        )
         sensor_kernel.warm_up()
 
     def _push(self, context, internal) -> float:
@@ -547,8 +606,8 @@ class _SampledSensor(LeafSystem):
         newest = (int(internal[1]) - 1) % self._depth
         internal[1] = newest
         t = context.get_time()
-        row = internal[self._rows_start + newest * (self._sample_size + 1):]
-        row[:self._sample_size] = sample
+        row = internal[self._rows_start + newest * (self._sample_size + 1) :]
+        row[: self._sample_size] = sample
         row[self._sample_size] = t
         return t
 
@@ -559,15 +618,16 @@ class _SampledSensor(LeafSystem):
             if k == 0:  # their stationary start
                 internal[self._gm] = self._gm_std * self._gm_noise(0)
             else:
-                sensor_kernel.gauss_markov_step(internal, self._gm_start, self._gm_phi, self._gm_drive,
-                                                self._gm_noise(k))
+                sensor_kernel.gauss_markov_step(
+                    internal, self._gm_start, self._gm_phi, self._gm_drive, self._gm_noise(k)
+                )
         correlated = internal[self._gm]
         n = self._delay_samples
         if self._latency_faults:
             n += max([extra for w, extra in self._latency_faults if w.active(t)], default=0)
         size = self._sample_size + 1
         start = self._rows_start + (int(internal[1]) + n) % self._depth * size
-        delayed, sample_time = internal[start:start + self._sample_size], float(internal[start + self._sample_size])
+        delayed, sample_time = internal[start : start + self._sample_size], float(internal[start + self._sample_size])
         active = [w for w in self._sample_faults if w.active(sample_time)] if self._sample_faults else ()
         if not active:  # the plain path: no fault on this sample
             outputs = self._emit(delayed, self._noise(k), k + 1, state, correlated)
@@ -612,6 +672,7 @@ def _vector(values) -> np.ndarray:
 # The sensors
 # ---------------------------------------------------------------------------------------------
 
+
 class ImuSensor(_SampledSensor):
     """Attitude/IMU unit at Ho: noisy roll-pitch-yaw, body rates and specific force.
 
@@ -643,21 +704,37 @@ class ImuSensor(_SampledSensor):
 
     _FAULT_CHANNELS = (("body_rates", slice(0, 3)),)
 
-    def __init__(self, config: ImuConfig | None = None, *, seed: int = 0, gravity_m_s2: float = 9.81,
-                 faults: tuple[FaultWindow, ...] = (), rotor_speed_rad_s: float = DEFAULT_ROTOR_SPEED_RAD_S):
+    def __init__(
+        self,
+        config: ImuConfig | None = None,
+        *,
+        seed: int = 0,
+        gravity_m_s2: float = 9.81,
+        faults: tuple[FaultWindow, ...] = (),
+        rotor_speed_rad_s: float = DEFAULT_ROTOR_SPEED_RAD_S,
+    ):
         config = copy.deepcopy(config) if config is not None else ImuConfig()
         config.validate("sensors.imu")
         check_positive("rotor_speed_rad_s", rotor_speed_rad_s)
-        super().__init__(rate_hz=config.rate_hz, latency_s=config.latency_s, sample_size=9,
-                         outputs={"attitude": 3, "body_rates": 3, "specific_force": 3}, noise_size=6, seed=seed,
-                         stream="imu", faults=faults, gm_std=[config.angle_gm_std_rad] * 3,
-                         gm_time_constant_s=config.angle_gm_time_constant_s)
+        super().__init__(
+            rate_hz=config.rate_hz,
+            latency_s=config.latency_s,
+            sample_size=9,
+            outputs={"attitude": 3, "body_rates": 3, "specific_force": 3},
+            noise_size=6,
+            seed=seed,
+            stream="imu",
+            faults=faults,
+            gm_std=[config.angle_gm_std_rad] * 3,
+            gm_time_constant_s=config.angle_gm_time_constant_s,
+        )
         self._config = config
         # The rotor's 1/rev and 2/rev at Ω (rad/s), phases drawn once per seed (rad).
         self._rotor_speed_rad_s = float(rotor_speed_rad_s)
         self._vibration_amplitude = config.vibration_amplitudes()
         self._vibration_phase = np.random.default_rng([int(seed), zlib.crc32(b"imu.vibration")]).uniform(
-            0.0, 2.0 * math.pi, self._vibration_amplitude.shape)
+            0.0, 2.0 * math.pi, self._vibration_amplitude.shape
+        )
         self._vibration = np.zeros(6)  # the step's vibration, written in place
         draw = np.random.default_rng([int(seed), zlib.crc32(b"imu.gyro_bias")]).standard_normal(3)
         self._gyro_bias = _vector(config.gyro_bias_rad_s) + config.gyro_bias_std_rad_s * draw
@@ -666,9 +743,11 @@ class ImuSensor(_SampledSensor):
         # Its own stream, so that the attitude and gyro noise do not depend on it.
         self._accel_noise = _GaussianStream(seed, "imu.accel", 3)
         self._g_W = np.array([0.0, 0.0, -float(gravity_m_s2)])
-        self._set_plain(np.r_[np.zeros(3), self._gyro_bias, self._accel_bias], np.repeat([False, True, True], 3),
-                        np.repeat([config.angle_noise_std_rad, config.gyro_noise_std_rad_s,
-                                   config.accel_noise_std_m_s2], 3))
+        self._set_plain(
+            np.r_[np.zeros(3), self._gyro_bias, self._accel_bias],
+            np.repeat([False, True, True], 3),
+            np.repeat([config.angle_noise_std_rad, config.gyro_noise_std_rad_s, config.accel_noise_std_m_s2], 3),
+        )
         # [rpy, p_WH, w_WH_W, v_WH_W] (rad, m, rad/s, m/s).
         self._fuselage_state_port = self.DeclareVectorInputPort("fuselage_state", FUSELAGE_STATE_SIZE)
         # [α_WH_W (rad/s²); a_WHo_W (m/s²)].
@@ -697,8 +776,9 @@ class ImuSensor(_SampledSensor):
     def vibration(self, t: float) -> np.ndarray:
         """The vibration added to [body rates (rad/s); specific force (m/s²)] at time ``t``."""
         out = np.zeros(6)
-        sensor_kernel.rotor_vibration(float(t), self._rotor_speed_rad_s, self._vibration_amplitude,
-                                      self._vibration_phase, out)
+        sensor_kernel.rotor_vibration(
+            float(t), self._rotor_speed_rad_s, self._vibration_amplitude, self._vibration_phase, out
+        )
         return out
 
     def _measure(self, context):
@@ -710,19 +790,27 @@ class ImuSensor(_SampledSensor):
         return sample
 
     def _plain_measure(self, context):
-        sensor_kernel.rotor_vibration(context.get_time(), self._rotor_speed_rad_s, self._vibration_amplitude,
-                                      self._vibration_phase, self._vibration)
-        return sensor_kernel.imu_sample(self._fuselage_state_port.Eval(context), self._acceleration_port.Eval(context),
-                                        self._g_W, self._vibration)
+        sensor_kernel.rotor_vibration(
+            context.get_time(),
+            self._rotor_speed_rad_s,
+            self._vibration_amplitude,
+            self._vibration_phase,
+            self._vibration,
+        )
+        return sensor_kernel.imu_sample(
+            self._fuselage_state_port.Eval(context), self._acceleration_port.Eval(context), self._g_W, self._vibration
+        )
 
     def _second_noise(self, count):
         return self._accel_noise(count)
 
     def _emit(self, delayed, noise, count, state, correlated):
         c = self._config
-        return {"attitude": delayed[0:3] + c.angle_noise_std_rad * noise[0:3] + correlated,
-                "body_rates": delayed[3:6] + self._gyro_bias + c.gyro_noise_std_rad_s * noise[3:6],
-                "specific_force": delayed[6:9] + self._accel_bias + c.accel_noise_std_m_s2 * self._accel_noise(count)}
+        return {
+            "attitude": delayed[0:3] + c.angle_noise_std_rad * noise[0:3] + correlated,
+            "body_rates": delayed[3:6] + self._gyro_bias + c.gyro_noise_std_rad_s * noise[3:6],
+            "specific_force": delayed[6:9] + self._accel_bias + c.accel_noise_std_m_s2 * self._accel_noise(count),
+        }
 
 
 class GpsSensor(_SampledSensor):
@@ -746,10 +834,18 @@ class GpsSensor(_SampledSensor):
     def __init__(self, config: GpsConfig | None = None, *, seed: int = 0, faults: tuple[FaultWindow, ...] = ()):
         config = copy.deepcopy(config) if config is not None else GpsConfig()
         config.validate("sensors.gps")
-        super().__init__(rate_hz=config.rate_hz, latency_s=config.latency_s, sample_size=6,
-                         outputs={"position": 3, "velocity": 3}, noise_size=6, seed=seed, stream="gps",
-                         faults=faults, gm_std=[config.position_gm_std_m] * 3,
-                         gm_time_constant_s=config.position_gm_time_constant_s)
+        super().__init__(
+            rate_hz=config.rate_hz,
+            latency_s=config.latency_s,
+            sample_size=6,
+            outputs={"position": 3, "velocity": 3},
+            noise_size=6,
+            seed=seed,
+            stream="gps",
+            faults=faults,
+            gm_std=[config.position_gm_std_m] * 3,
+            gm_time_constant_s=config.position_gm_time_constant_s,
+        )
         self._config = config
         # [rpy, p_WH, w_WH_W, v_WH_W] (rad, m, rad/s, m/s).
         self._fuselage_state_port = self.DeclareVectorInputPort("fuselage_state", FUSELAGE_STATE_SIZE)
@@ -760,8 +856,10 @@ class GpsSensor(_SampledSensor):
 
     def _emit(self, delayed, noise, count, state, correlated):
         c = self._config
-        return {"position": delayed[0:3] + c.position_noise_std_m * noise[0:3] + correlated,
-                "velocity": delayed[3:6] + c.velocity_noise_std_m_s * noise[3:6]}
+        return {
+            "position": delayed[0:3] + c.position_noise_std_m * noise[0:3] + correlated,
+            "velocity": delayed[3:6] + c.velocity_noise_std_m_s * noise[3:6],
+        }
 
 
 class RealisticForceTorqueSensor(_SampledSensor):
@@ -787,13 +885,21 @@ class RealisticForceTorqueSensor(_SampledSensor):
 
     _FAULT_CHANNELS = (("wrench", slice(3, 6)),)  # the force
 
-    def __init__(self, config: FtSensorConfig | None = None, *, seed: int = 0,
-                 faults: tuple[FaultWindow, ...] = ()):
+    def __init__(self, config: FtSensorConfig | None = None, *, seed: int = 0, faults: tuple[FaultWindow, ...] = ()):
         config = copy.deepcopy(config) if config is not None else FtSensorConfig()
         config.validate("sensors.ft")
         # The low-pass's output (6) is the conditioner's memory.
-        super().__init__(rate_hz=config.rate_hz, latency_s=config.latency_s, sample_size=6,
-                         outputs={"wrench": 6}, noise_size=6, seed=seed, stream="ft", faults=faults, memory_size=6)
+        super().__init__(
+            rate_hz=config.rate_hz,
+            latency_s=config.latency_s,
+            sample_size=6,
+            outputs={"wrench": 6},
+            noise_size=6,
+            seed=seed,
+            stream="ft",
+            faults=faults,
+            memory_size=6,
+        )
         self._config = config
         self._alpha = 1.0 - math.exp(-2.0 * math.pi * config.cutoff_hz / config.rate_hz)
         self._bias = np.concatenate([_vector(config.torque_bias_N_m), _vector(config.force_bias_N)])
@@ -841,16 +947,24 @@ class JointSensors(_SampledSensor):
 
     _FAULT_CHANNELS = (("position", slice(0, NUM_ARM_JOINTS)),)
 
-    def __init__(self, config: JointSensorConfig | None = None, *, seed: int = 0,
-                 faults: tuple[FaultWindow, ...] = ()):
+    def __init__(self, config: JointSensorConfig | None = None, *, seed: int = 0, faults: tuple[FaultWindow, ...] = ()):
         config = copy.deepcopy(config) if config is not None else JointSensorConfig()
         config.validate("sensors.joints")
-        super().__init__(rate_hz=config.rate_hz, latency_s=config.latency_s, sample_size=3 * NUM_ARM_JOINTS,
-                         outputs={"position": NUM_ARM_JOINTS, "velocity": NUM_ARM_JOINTS, "torque": NUM_ARM_JOINTS},
-                         noise_size=3 * NUM_ARM_JOINTS, seed=seed, stream="joints", faults=faults)
+        super().__init__(
+            rate_hz=config.rate_hz,
+            latency_s=config.latency_s,
+            sample_size=3 * NUM_ARM_JOINTS,
+            outputs={"position": NUM_ARM_JOINTS, "velocity": NUM_ARM_JOINTS, "torque": NUM_ARM_JOINTS},
+            noise_size=3 * NUM_ARM_JOINTS,
+            seed=seed,
+            stream="joints",
+            faults=faults,
+        )
         self._config = config
-        self._std = np.repeat([config.position_noise_std_rad, config.velocity_noise_std_rad_s,
-                               config.torque_noise_std_N_m], NUM_ARM_JOINTS)
+        self._std = np.repeat(
+            [config.position_noise_std_rad, config.velocity_noise_std_rad_s, config.torque_noise_std_N_m],
+            NUM_ARM_JOINTS,
+        )
         self._set_plain(np.zeros(3 * NUM_ARM_JOINTS), np.zeros(3 * NUM_ARM_JOINTS, bool), self._std)
         # [q (rad), v (rad/s)] of the arm's 7 joints, as the plant's arm state output.
         self._arm_state_port = self.DeclareVectorInputPort("arm_state", ARM_STATE_SIZE)
@@ -912,13 +1026,19 @@ class VisionSensor(_SampledSensor):
 
     _FAULT_CHANNELS = (("p_CT", slice(0, 3)), ("p_CF", slice(0, 3)))
 
-    def __init__(self, config: VisionConfig | None = None, *, seed: int = 0,
-                 faults: tuple[FaultWindow, ...] = ()):
+    def __init__(self, config: VisionConfig | None = None, *, seed: int = 0, faults: tuple[FaultWindow, ...] = ()):
         config = copy.deepcopy(config) if config is not None else VisionConfig()
         config.validate("sensors.vision")
-        super().__init__(rate_hz=config.rate_hz, latency_s=config.latency_s, sample_size=8,
-                         outputs={"p_CT": 3, "tracking": 1, "p_CF": 3, "fixing_tracking": 1}, noise_size=6,
-                         seed=seed, stream="vision", faults=faults)
+        super().__init__(
+            rate_hz=config.rate_hz,
+            latency_s=config.latency_s,
+            sample_size=8,
+            outputs={"p_CT": 3, "tracking": 1, "p_CF": 3, "fixing_tracking": 1},
+            noise_size=6,
+            seed=seed,
+            stream="vision",
+            faults=faults,
+        )
         self._config = config
         self._cos_half_angle = math.cos(math.radians(config.fov_half_angle_deg))
         # The second point's own position noise (the first point's stream stays as it was).
@@ -942,15 +1062,21 @@ class VisionSensor(_SampledSensor):
         X_WC = self._X_WC_port.Eval(context)
         R_WC = rotation_WH(X_WC[0:3])
         enabled = self._enabled_port.Eval(context)[0] > 0.5
-        return np.concatenate([self._point(R_WC, X_WC[3:6], self._p_WT_port.Eval(context), enabled),
-                               self._point(R_WC, X_WC[3:6], self._p_WF_port.Eval(context), enabled)])
+        return np.concatenate(
+            [
+                self._point(R_WC, X_WC[3:6], self._p_WT_port.Eval(context), enabled),
+                self._point(R_WC, X_WC[3:6], self._p_WF_port.Eval(context), enabled),
+            ]
+        )
 
     def _emit(self, delayed, noise, count, state, correlated):
         c = self._config
         R = _rotation_from_vector(c.orientation_noise_std_rad * noise[0:3])
         outputs = {}
-        for name, flag, values, point_noise in (("p_CT", "tracking", delayed[0:4], noise[3:6]),
-                                                ("p_CF", "fixing_tracking", delayed[4:8], self._fixing_noise(count))):
+        for name, flag, values, point_noise in (
+            ("p_CT", "tracking", delayed[0:4], noise[3:6]),
+            ("p_CF", "fixing_tracking", delayed[4:8], self._fixing_noise(count)),
+        ):
             if values[3] > 0.5:
                 outputs[name] = R @ values[0:3] + c.position_noise_std_m * point_noise
                 outputs[flag] = np.array([1.0])

@@ -27,8 +27,25 @@ def gauss_markov_step(internal, gm_start, gm_phi, gm_drive, gm_noise):
 
 
 @njit(cache=True)
-def sample_plain(internal, rows_start, depth, delay, sample, t, alpha, bias, has_bias, std, noise_a, noise_b,
-                 gm_start, gm_phi, gm_drive, gm_noise, outputs):
+def sample_plain(
+    internal,
+    rows_start,
+    depth,
+    delay,
+    sample,
+    t,
+    alpha,
+    bias,
+    has_bias,
+    std,
+    noise_a,
+    noise_b,
+    gm_start,
+    gm_phi,
+    gm_drive,
+    gm_noise,
+    outputs,
+):
     """One sample and its output, no fault active. ``internal``: the sensor's internal
     state [count, newest row, memory (len(sample) when ``alpha >= 0``, the low-pass),
     Gauss–Markov errors (``gm_phi.size``, at ``gm_start``), rows]; ``noise_a`` then
@@ -37,7 +54,7 @@ def sample_plain(internal, rows_start, depth, delay, sample, t, alpha, bias, has
     ``sample_time`` (1), written in place."""
     size = sample.size
     if alpha >= 0.0:  # y ← y + α (u − y), the low-pass's output buffered
-        memory = internal[2:2 + size]
+        memory = internal[2 : 2 + size]
         y = memory + alpha * (sample - memory)
         memory[:] = y
         sample = y
@@ -48,7 +65,7 @@ def sample_plain(internal, rows_start, depth, delay, sample, t, alpha, bias, has
     internal[1] = newest
     width = size + 1
     start = rows_start + newest * width
-    internal[start:start + size] = sample
+    internal[start : start + size] = sample
     internal[start + size] = t
     start = rows_start + (newest + delay) % depth * width
     j = 0
@@ -98,8 +115,11 @@ def warm_up() -> None:
     """Compiles (or loads from numba's cache) the kernels for the sensors' argument types."""
     internal, flags = np.zeros(2 + 3 + 3 + 2 * 4), np.zeros(3, dtype=np.bool_)
     a, b, none = np.zeros(3), np.zeros(3), np.zeros(0)
-    for outputs in ((np.zeros(3), np.zeros(1)), (np.zeros(3), np.zeros(0), np.zeros(1)),
-                    (np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1))):
+    for outputs in (
+        (np.zeros(3), np.zeros(1)),
+        (np.zeros(3), np.zeros(0), np.zeros(1)),
+        (np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1)),
+    ):
         for gm in (none, a):
             sample_plain(internal, 8, 2, 1, a, 0.0, 0.5, b, flags, b, a, b, 5, gm, gm, gm, outputs)
     vibration = np.zeros(6)

@@ -44,11 +44,30 @@ from aerial_manip.loops.mission.run import simulate_mission
 from aerial_manip.loops.mission.scenario import MissionScenario
 from aerial_manip.physics.plant import perturb_inertial_parameters
 from aerial_manip.studies.mission_summary import mission_summary
+from aerial_manip.studies.paper_checks import fly_cog_ablation, has_cog_term
 from aerial_manip.studies.stats import distribution, wilson_interval
 
-# The figures of a run that the summary gives distributions of.
-FIGURES = ("max_interaction_force_N", "ee_tracking_error_rms_m", "time_to_extraction_s",
-           "helicopter_position_deviation_rms_m", "peak_attitude_excursion_deg")
+# The figures of a run that the summary gives distributions of: how close the tcp came to
+# the real pole when the gripper started to close and how wrong its estimate was there
+# (the mission summary's headline), the arm's servo error, the force, the time, the station, the
+# fuselage's tipping.
+FIGURES = (
+    "tcp_to_grasp_point_at_close_m",
+    "tcp_belief_error_at_close_m",
+    "tcp_servo_error_rms_m",
+    "max_interaction_force_N",
+    "time_to_extraction_s",
+    "helicopter_position_deviation_rms_m",
+    "peak_attitude_excursion_deg",
+)
+# The paper's checks (studies.paper_checks), one column each: True, False or None (cannot apply).
+PAPER_CHECKS = (
+    "fig6_ee_compensates_lateral_motion",
+    "fig7_cog_held_in_y",
+    "fig8_torques_load_and_vibrate_on_wall",
+    "fig9_wrist_moves_most",
+    "fig10_rate_correlation_while_arm_moves",
+)
 # The largest fuselage CoG offset a campaign samples, per axis, m: its weight moment
 # (102.7 kg · g · 0.1 m = 101 N m) is a quarter of the main–tail's hub-torque limit (392 N m,
 # models/README.md §7.5); a larger error is a mis-loaded helicopter, not a model error.
@@ -114,8 +133,13 @@ class UncertaintyConfig:
         if self.gust_duration_s[0] <= 0.0:
             fail(f"{path}.gust_duration_s", f"must be > 0, got {self.gust_duration_s[0]}")
         _check_range(f"{path}.vision_noise_scale", self.vision_noise_scale, low=0.0)
-        check_at_most(f"{path}.fuselage_cog_offset_m", self.fuselage_cog_offset_m, MAX_FUSELAGE_COG_OFFSET_M,
-                      allow_zero=True, why="m; its weight moment is a quarter of the main-tail's hub-torque limit")
+        check_at_most(
+            f"{path}.fuselage_cog_offset_m",
+            self.fuselage_cog_offset_m,
+            MAX_FUSELAGE_COG_OFFSET_M,
+            allow_zero=True,
+            why="m; its weight moment is a quarter of the main-tail's hub-torque limit",
+        )
         return self
 
 
@@ -131,6 +155,10 @@ class CampaignConfig:
     # every variant flies the same sampled cases (paired comparison).
     variants: dict = field(default_factory=lambda: {"default": {}})
     uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
+    # Fig. 7's ablation: each run is flown a second time with the null-space CoG term off
+    # (same seeds, same sampled values, same model error) and the paper check compares the
+    # two; this doubles the campaign's cost. False: Fig. 7 is None (no ablation) in every row.
+    fig7_ablation: bool = True
 
     def validate(self) -> "CampaignConfig":
         """Raises ConfigError naming the first bad field (under ``path``) and its allowed range. Returns self."""
@@ -146,6 +174,8 @@ class CampaignConfig:
         self.uncertainty.validate()
         for name, overlay in self.variants.items():
             variant_uncertainty(self.uncertainty, name, overlay)
+        if not isinstance(self.fig7_ablation, bool):
+            fail("fig7_ablation", f"must be true or false, got {self.fig7_ablation!r}")
         return self
 
 
@@ -188,12 +218,13 @@ def variant_uncertainty(uncertainty: UncertaintyConfig, name: str, overlay) -> U
     return result.validate(path)
 
 
-_TOP_KEYS = {"runs", "seed", "mission", "variants", "uncertainty"}
+_TOP_KEYS = {"runs", "seed", "mission", "variants", "uncertainty", "fig7_ablation"}
 
 
 def load_campaign(*, filename: str | Path | None = None, data: str | None = None) -> CampaignConfig:
     """A campaign file: ``runs``, ``seed``, ``mission`` (a mission overlay), ``variants``
-    (name -> overlay), ``uncertainty`` (UncertaintyConfig); every key optional."""
+    (name -> overlay), ``uncertainty`` (UncertaintyConfig), ``fig7_ablation``; every key
+    optional."""
     source = str(filename) if filename is not None else "<data>"
     text = read_config_file(filename) if filename is not None else data
     raw = parse_yaml(text, source) or {}
@@ -203,20 +234,33 @@ def load_campaign(*, filename: str | Path | None = None, data: str | None = None
     if unknown:
         raise ConfigError(f"{source}: {sorted(unknown)[0]}: unknown key; allowed: {', '.join(sorted(_TOP_KEYS))}")
     try:
-        mission = (load_scenario(data=yaml.safe_dump(raw["mission"]), schema=MissionScenario)
-                   if raw.get("mission") else MissionScenario())
+        mission = (
+            load_scenario(data=yaml.safe_dump(raw["mission"]), schema=MissionScenario)
+            if raw.get("mission")
+            else MissionScenario()
+        )
     except ConfigError as error:
         raise ConfigError(f"{source}: mission.{str(error).removeprefix('<data>: ')}") from None
     try:
-        uncertainty = (load_scenario(data=yaml.safe_dump(raw["uncertainty"]), schema=UncertaintyConfig,
-                                     defaults=UncertaintyConfig())
-                       if raw.get("uncertainty") else UncertaintyConfig())
+        uncertainty = (
+            load_scenario(
+                data=yaml.safe_dump(raw["uncertainty"]), schema=UncertaintyConfig, defaults=UncertaintyConfig()
+            )
+            if raw.get("uncertainty")
+            else UncertaintyConfig()
+        )
     except ConfigError as error:
         # UncertaintyConfig.validate names its fields "uncertainty.…" already, the key check does not.
         inner = str(error).removeprefix("<data>: ").removeprefix("uncertainty.")
         raise ConfigError(f"{source}: uncertainty.{inner}") from None
-    config = CampaignConfig(runs=raw.get("runs", 100), seed=raw.get("seed", 0), mission=mission,
-                            variants=raw.get("variants") or {"default": {}}, uncertainty=uncertainty)
+    config = CampaignConfig(
+        runs=raw.get("runs", 100),
+        seed=raw.get("seed", 0),
+        mission=mission,
+        variants=raw.get("variants") or {"default": {}},
+        uncertainty=uncertainty,
+        fig7_ablation=raw.get("fig7_ablation", True),
+    )
     try:
         return config.validate()
     except ConfigError as error:
@@ -235,6 +279,8 @@ class CampaignCase:
     sampled: dict
     # The true fuselage's CoM offset from its nominal place, m, in H.
     fuselage_cog_offset_H_m: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Also fly the mission with the null-space CoG term off (Fig. 7's ablation).
+    fig7_ablation: bool = False
 
 
 def sample_cases(config: CampaignConfig) -> list[CampaignCase]:
@@ -248,10 +294,12 @@ def sample_cases(config: CampaignConfig) -> list[CampaignCase]:
         sampled = dict(
             sensor_seed=int(config.seed * 100_003 + i),
             breakaway_factor=float(1.0 + rng.uniform(-u.breakaway_spread, u.breakaway_spread)),
-            gust_peak_N=float(rng.uniform(*u.gust_peak_N)), gust_start_s=float(rng.uniform(*u.gust_start_s)),
+            gust_peak_N=float(rng.uniform(*u.gust_peak_N)),
+            gust_start_s=float(rng.uniform(*u.gust_start_s)),
             gust_duration_s=float(rng.uniform(*u.gust_duration_s)),
             vision_noise_scale=float(rng.uniform(*u.vision_noise_scale)),
-            model_error_seed=int(rng.integers(2 ** 31)))
+            model_error_seed=int(rng.integers(2**31)),
+        )
         # Drawn after the others (always three), so that the values above stay those of the
         # same seed in a campaign without CoG offsets; scaled per variant (its own bound).
         direction = rng.uniform(-1.0, 1.0, size=3)
@@ -272,9 +320,18 @@ def sample_cases(config: CampaignConfig) -> list[CampaignCase]:
             vision = mission.sensors.vision
             vision.position_noise_std_m *= sampled["vision_noise_scale"]
             vision.orientation_noise_std_rad *= sampled["vision_noise_scale"]
-            cases.append(CampaignCase(index=i, variant=name, mission=mission.validate(), model_error=own.model_error,
-                                      model_error_seed=sampled["model_error_seed"], sampled=mine,
-                                      fuselage_cog_offset_H_m=offset.tolist()))
+            cases.append(
+                CampaignCase(
+                    index=i,
+                    variant=name,
+                    mission=mission.validate(),
+                    model_error=own.model_error,
+                    model_error_seed=sampled["model_error_seed"],
+                    sampled=mine,
+                    fuselage_cog_offset_H_m=offset.tolist(),
+                    fig7_ablation=config.fig7_ablation,
+                )
+            )
     return cases
 
 
@@ -287,9 +344,20 @@ def _time_to_extraction(summary: dict):
 
 def not_run_row(case: CampaignCase) -> dict:
     """The row of a run that a stopped campaign did not finish (outcome "not run")."""
-    return dict(run=case.index, variant=case.variant, **case.sampled, not_run=True, completed=False,
-                pole_extracted=False, abort_reason=None, divergence=None, error=None,
-                **{name: None for name in FIGURES}, sim_time_s=None, wall_time_s=None)
+    return dict(
+        run=case.index,
+        variant=case.variant,
+        **case.sampled,
+        not_run=True,
+        completed=False,
+        pole_extracted=False,
+        abort_reason=None,
+        divergence=None,
+        error=None,
+        **{name: None for name in FIGURES + PAPER_CHECKS},
+        sim_time_s=None,
+        wall_time_s=None,
+    )
 
 
 def apply_model_error(case: CampaignCase, md, context) -> None:
@@ -297,13 +365,20 @@ def apply_model_error(case: CampaignCase, md, context) -> None:
     mission diagram ``md``'s ``context``; the controllers keep the nominal model."""
     if case.model_error > 0.0 or any(case.fuselage_cog_offset_H_m):
         plant_context = md.am.plant.GetMyContextFromRoot(context)
-        perturb_inertial_parameters(md.am, plant_context, np.random.default_rng(case.model_error_seed),
-                                    case.model_error, case.fuselage_cog_offset_H_m)
+        perturb_inertial_parameters(
+            md.am,
+            plant_context,
+            np.random.default_rng(case.model_error_seed),
+            case.model_error,
+            case.fuselage_cog_offset_H_m,
+        )
 
 
 def run_case(case: CampaignCase, stop=None) -> dict:
     """One campaign run as a row; a failing run is a row with its error (never raises).
-    ``stop`` (in this process only): see simulate_mission; a run it stops is "not run"."""
+    ``stop`` (in this process only): see simulate_mission; a run it stops is "not run".
+    With ``case.fig7_ablation`` (and the CoG term on) the mission is flown again without
+    the null-space CoG term for Fig. 7; its simulated and wall time count in the row's."""
     row = dict(run=case.index, variant=case.variant, **case.sampled)
     try:
         md = make_mission_diagram(case.mission)
@@ -311,25 +386,42 @@ def run_case(case: CampaignCase, stop=None) -> dict:
         run = simulate_mission(md, prepare=functools.partial(apply_model_error, case), stop=stop)
         if run.interruption is not None:
             return not_run_row(case)
-        summary = mission_summary(md, run)
+        ablated = None
+        if case.fig7_ablation and has_cog_term(md.flown.scenario):
+            ablated = fly_cog_ablation(case.mission, prepare=functools.partial(apply_model_error, case), stop=stop)
+            if ablated["interrupted"]:
+                return not_run_row(case)
+        summary = mission_summary(md, run, ablated_motion=ablated)
         row.update(
-            completed=summary["completed"], pole_extracted=summary["pole_extracted_true"],
-            abort_reason=summary["abort_reason"], divergence=summary["divergence"], error=None,
-            max_interaction_force_N=summary["max_interaction_force_N"],
-            ee_tracking_error_rms_m=summary["ee_tracking_error_rms_m"],
+            completed=summary["completed"],
+            pole_extracted=summary["pole_extracted_true"],
+            abort_reason=summary["abort_reason"],
+            divergence=summary["divergence"],
+            error=None,
+            **{name: summary[name] for name in FIGURES if name != "time_to_extraction_s"},
             time_to_extraction_s=_time_to_extraction(summary),
-            helicopter_position_deviation_rms_m=summary["helicopter_position_deviation_rms_m"],
-            peak_attitude_excursion_deg=summary["peak_attitude_excursion_deg"],
-            sim_time_s=summary["sim_time_s"], wall_time_s=summary["wall_time_s"])
+            **{name: summary["paper_checks"][name]["reproduced"] for name in PAPER_CHECKS},
+            fig7_reduction=summary["paper_checks"]["fig7_cog_held_in_y"]["this_run_measures"]["reduction"],
+            sim_time_s=summary["sim_time_s"] + (ablated["sim_time_s"] if ablated else 0.0),
+            wall_time_s=summary["wall_time_s"] + (ablated["wall_time_s"] if ablated else 0.0),
+        )
     except Exception as error:  # a campaign keeps every run: this one becomes a row with its reason
-        row.update(completed=False, pole_extracted=False, abort_reason=None, divergence=None,
-                   error=f"{type(error).__name__}: {error}", traceback=traceback.format_exc(limit=5),
-                   **{name: None for name in FIGURES}, sim_time_s=None, wall_time_s=None)
+        row.update(
+            completed=False,
+            pole_extracted=False,
+            abort_reason=None,
+            divergence=None,
+            error=f"{type(error).__name__}: {error}",
+            traceback=traceback.format_exc(limit=5),
+            **{name: None for name in FIGURES + PAPER_CHECKS},
+            sim_time_s=None,
+            wall_time_s=None,
+        )
     return row
 
 
 def outcome(row: dict) -> str:
-    """"completed", or why not: the divergence, the error, the abort reason, or the time limit;
+    """ "completed", or why not: the divergence, the error, the abort reason, or the time limit;
     "not run" for a run a stopped campaign did not finish."""
     if row.get("not_run"):
         return "not run"
@@ -344,9 +436,26 @@ def outcome(row: dict) -> str:
     return "time limit"
 
 
+def paper_check_fraction(results) -> dict:
+    """A paper check over runs (``results``: True, False or None per run): how many runs it
+    applied to, how many reproduced it, the fraction and its Wilson 95 % interval (None
+    where it applied to none)."""
+    applied = [result for result in results if result is not None]
+    reproduced = sum(bool(result) for result in applied)
+    low, high = wilson_interval(reproduced, len(applied))
+    return dict(
+        applicable=len(applied),
+        reproduced=reproduced,
+        not_applicable=len(results) - len(applied),
+        fraction=reproduced / len(applied) if applied else None,
+        wilson95=[low, high],
+    )
+
+
 def summarize(rows: list[dict], config: CampaignConfig, wall_time_s: float, *, interrupted: bool = False) -> dict:
     """Per variant: runs, successes, success rate and its Wilson 95 % interval, the
-    distributions of FIGURES over the runs that have them, and the outcomes counted;
+    distributions of FIGURES over the runs that have them, each paper check's pass fraction
+    over the runs it applied to (``paper_check_fraction``), and the outcomes counted;
     rows "not run" are only counted (``not_run``)."""
     variants = {}
     for name in config.variants:
@@ -358,22 +467,55 @@ def summarize(rows: list[dict], config: CampaignConfig, wall_time_s: float, *, i
         for row in mine:
             outcomes[outcome(row)] = outcomes.get(outcome(row), 0) + 1
         variants[name] = dict(
-            runs=len(mine), successes=successes, success_rate=successes / len(mine) if mine else None,
+            runs=len(mine),
+            successes=successes,
+            success_rate=successes / len(mine) if mine else None,
             success_rate_wilson95=[low, high],
-            figures={figure: distribution([row[figure] for row in mine if row[figure] is not None])
-                     for figure in FIGURES},
-            outcomes=dict(sorted(outcomes.items(), key=lambda item: -item[1])), not_run=not_run,
-            uncertainty={key: getattr(variant_uncertainty(config.uncertainty, name, config.variants[name]), key)
-                         for key in VARIANT_UNCERTAINTY_KEYS})
-    return dict(runs_per_variant=config.runs, seed=config.seed, interrupted=interrupted, variants=variants,
-                uncertainty=dataclasses.asdict(config.uncertainty), wall_time_s=wall_time_s,
-                sim_time_s=float(sum(row["sim_time_s"] or 0.0 for row in rows)))
+            figures={
+                figure: distribution([row[figure] for row in mine if row[figure] is not None]) for figure in FIGURES
+            },
+            paper_checks={name: paper_check_fraction([row.get(name) for row in mine]) for name in PAPER_CHECKS},
+            outcomes=dict(sorted(outcomes.items(), key=lambda item: -item[1])),
+            not_run=not_run,
+            uncertainty={
+                key: getattr(variant_uncertainty(config.uncertainty, name, config.variants[name]), key)
+                for key in VARIANT_UNCERTAINTY_KEYS
+            },
+        )
+    return dict(
+        runs_per_variant=config.runs,
+        seed=config.seed,
+        interrupted=interrupted,
+        fig7_ablation=config.fig7_ablation,
+        variants=variants,
+        uncertainty=dataclasses.asdict(config.uncertainty),
+        wall_time_s=wall_time_s,
+        sim_time_s=float(sum(row["sim_time_s"] or 0.0 for row in rows)),
+    )
 
 
-COLUMNS = ("run", "variant", "completed", "pole_extracted", "outcome", *FIGURES, "sensor_seed", "breakaway_factor",
-           "gust_peak_N", "gust_start_s", "gust_duration_s", "vision_noise_scale", "model_error_seed",
-           "fuselage_cog_offset_x_m", "fuselage_cog_offset_y_m", "fuselage_cog_offset_z_m", "sim_time_s",
-           "wall_time_s")
+COLUMNS = (
+    "run",
+    "variant",
+    "completed",
+    "pole_extracted",
+    "outcome",
+    *FIGURES,
+    *PAPER_CHECKS,
+    "fig7_reduction",
+    "sensor_seed",
+    "breakaway_factor",
+    "gust_peak_N",
+    "gust_start_s",
+    "gust_duration_s",
+    "vision_noise_scale",
+    "model_error_seed",
+    "fuselage_cog_offset_x_m",
+    "fuselage_cog_offset_y_m",
+    "fuselage_cog_offset_z_m",
+    "sim_time_s",
+    "wall_time_s",
+)
 
 
 @dataclass
@@ -420,7 +562,7 @@ def run_campaign(config: CampaignConfig, *, executor=None, progress=None, stop=N
                 break
     finally:
         results.close()  # cancels the futures that have not started
-    rows += [not_run_row(case) for case in cases[len(rows):]]
+    rows += [not_run_row(case) for case in cases[len(rows) :]]
     return CampaignResult(rows, summarize(rows, config, time.perf_counter() - start, interrupted=interrupted))
 
 
@@ -429,9 +571,11 @@ def format_variant_table(summary: dict) -> str:
     bound, runs, the success rate with its Wilson 95 % interval, and the median (max) of
     the peak attitude excursion and of the peak interaction force (true, from the logs),
     and the most frequent other outcome."""
-    rows = ["| variant | model error | CoG bound, cm | runs | success [Wilson 95 %] | peak attitude excursion, ° "
-            "median (max) | peak interaction force, N median (max) | other outcomes |",
-            "|---|---:|---:|---:|---|---:|---:|---|"]
+    rows = [
+        "| variant | model error | CoG bound, cm | runs | success [Wilson 95 %] | peak attitude excursion, ° "
+        "median (max) | peak interaction force, N median (max) | other outcomes |",
+        "|---|---:|---:|---:|---|---:|---:|---|",
+    ]
 
     def spread(d, spec):
         return "–" if not d["count"] else f"{format(d['median'], spec)} ({format(d['max'], spec)})"
@@ -441,13 +585,29 @@ def format_variant_table(summary: dict) -> str:
         low, high = v["success_rate_wilson95"]
         rate = "–" if not v["runs"] else f"{v['successes']}/{v['runs']} [{low:.2f}, {high:.2f}]"
         others = ", ".join(f"{k} ×{n}" for k, n in v["outcomes"].items() if k != "completed") or "–"
-        rows.append(f"| {name} | ±{100 * u['model_error']:g} % | ±{100 * u['fuselage_cog_offset_m']:g} | {v['runs']} | "
-                    f"{rate} | {spread(v['figures']['peak_attitude_excursion_deg'], '.2f')} | "
-                    f"{spread(v['figures']['max_interaction_force_N'], '.0f')} | {others} |")
+        rows.append(
+            f"| {name} | ±{100 * u['model_error']:g} % | ±{100 * u['fuselage_cog_offset_m']:g} | {v['runs']} | "
+            f"{rate} | {spread(v['figures']['peak_attitude_excursion_deg'], '.2f')} | "
+            f"{spread(v['figures']['max_interaction_force_N'], '.0f')} | {others} |"
+        )
     return "\n".join(rows)
 
 
-__all__ = ["DECOUPLING_VARIANTS", "VARIANT_UNCERTAINTY_KEYS", "CampaignCase", "CampaignConfig", "UncertaintyConfig",
-           "apply_model_error", "format_variant_table", "load_campaign", "not_run_row", "outcome",
-           "run_campaign", "run_case", "sample_cases", "summarize",
-           "variant_uncertainty"]
+__all__ = [
+    "DECOUPLING_VARIANTS",
+    "VARIANT_UNCERTAINTY_KEYS",
+    "CampaignCase",
+    "CampaignConfig",
+    "UncertaintyConfig",
+    "apply_model_error",
+    "format_variant_table",
+    "load_campaign",
+    "not_run_row",
+    "outcome",
+    "paper_check_fraction",
+    "run_campaign",
+    "run_case",
+    "sample_cases",
+    "summarize",
+    "variant_uncertainty",
+]

@@ -27,8 +27,9 @@ def fuselage_share(mode) -> float:
 
 def fuselage_ranking(mode) -> list[str]:
     """The fuselage's configuration states of a mode, largest participation first."""
-    return [k for _, k in sorted(((v, k) for k, v in mode.participation.items() if "fuselage_floating" in k),
-                                 reverse=True)]
+    return [
+        k for _, k in sorted(((v, k) for k, v in mode.participation.items() if "fuselage_floating" in k), reverse=True)
+    ]
 
 
 def phase_cycle_mode(hover_modes, *, min_fuselage_share: float = 0.2):
@@ -41,8 +42,12 @@ def phase_cycle_mode(hover_modes, *, min_fuselage_share: float = 0.2):
             continue
         fuselage = fuselage_ranking(mode)
         top = set(fuselage[:3])
-        if (fuselage and fuselage[0] in ANGLE_STATES + TRANSLATION_STATES
-                and top & set(ANGLE_STATES) and top & set(TRANSLATION_STATES)):
+        if (
+            fuselage
+            and fuselage[0] in ANGLE_STATES + TRANSLATION_STATES
+            and top & set(ANGLE_STATES)
+            and top & set(TRANSLATION_STATES)
+        ):
             return mode
     return None
 
@@ -51,8 +56,13 @@ def attitude_modes(hover_modes, *, min_fuselage_share: float = 0.2) -> list:
     """The modes of the attitude loop: the fuselage carries at least
     ``min_fuselage_share`` of the mode (as in ``phase_cycle_mode``) and its largest
     fuselage state is roll or pitch (not a translation, not yaw)."""
-    return [mode for mode in hover_modes if fuselage_share(mode) >= min_fuselage_share
-            and (ranking := fuselage_ranking(mode)) and ranking[0] in ANGLE_STATES]
+    return [
+        mode
+        for mode in hover_modes
+        if fuselage_share(mode) >= min_fuselage_share
+        and (ranking := fuselage_ranking(mode))
+        and ranking[0] in ANGLE_STATES
+    ]
 
 
 def least_damped_attitude_mode(hover_modes, *, min_fuselage_share: float = 0.2):
@@ -72,27 +82,44 @@ def eigen_case(args) -> dict:
     scenario.validate()
     result = trim_and_linearize(make_hover_diagram(scenario))
     cycle = phase_cycle_mode(result.modes) if result.converged else None
-    return dict(airframe=airframe, coupling=coupling, decoupling=decoupling, rotor_model=scenario.rotor.model,
-                decoupling_rotor_model=scenario.helicopter_control.decoupling_rotor_model,
-                trim_converged=result.converged,
-                equilibrium_residual=result.trim.residual, num_states=int(result.trim.context.num_continuous_states()),
-                max_real_part=result.max_real_part if result.converged else None,
-                modes=[m.as_dict() for m in result.modes[:12]],
-                phase_cycle=cycle.as_dict() if cycle is not None else None)
+    return dict(
+        airframe=airframe,
+        coupling=coupling,
+        decoupling=decoupling,
+        rotor_model=scenario.rotor.model,
+        decoupling_rotor_model=scenario.helicopter_control.decoupling_rotor_model,
+        trim_converged=result.converged,
+        equilibrium_residual=result.trim.residual,
+        num_states=int(result.trim.context.num_continuous_states()),
+        max_real_part=result.max_real_part if result.converged else None,
+        modes=[m.as_dict() for m in result.modes[:12]],
+        phase_cycle=cycle.as_dict() if cycle is not None else None,
+    )
 
 
-def eigen_study(scenario: Scenario | None = None, *, airframes=("main_tail", "flettner"),
-                couplings=COUPLINGS,
-                decouplings=("D",), executor=None) -> dict:
+def eigen_study(
+    scenario: Scenario | None = None,
+    *,
+    airframes=("main_tail", "flettner"),
+    couplings=COUPLINGS,
+    decouplings=("D",),
+    executor=None,
+) -> dict:
     """Every airframe × coupling mode (× decoupling block), each trimmed and linearised;
     the yaw-axis modes only on the airframes whose yaw is an arm joint (config.YAW_JOINT_AIRFRAMES)."""
     scenario = scenario if scenario is not None else Scenario()
-    jobs = [(scenario, a, c, d) for a in airframes for c in couplings for d in decouplings
-            if c not in YAW_AXIS_COUPLINGS or a in YAW_JOINT_AIRFRAMES]
+    jobs = [
+        (scenario, a, c, d)
+        for a in airframes
+        for c in couplings
+        for d in decouplings
+        if c not in YAW_AXIS_COUPLINGS or a in YAW_JOINT_AIRFRAMES
+    ]
     return dict(cases=map_ordered(eigen_case, jobs, executor=executor))
 
 
 def to_control_ss(linear_system):
     """A Drake LinearSystem as a python-control ``StateSpace`` (Bode plots, margins)."""
     import control
+
     return control.ss(linear_system.A(), linear_system.B(), linear_system.C(), linear_system.D())

@@ -113,18 +113,36 @@ K_V_UNITS = ("bound", "1/s")
 
 # Per-run keys written to summary.json (the traces stay in memory).
 SUMMARY_RUN_KEYS = (
-    "model", "v_max", "kv_bound", "k_v", "k_v_over_bound", "final_H",
-    "max_abs_H_first_half", "max_abs_H_second_half", "growth_ratio",
-    "drift_H", "bounded", "diverged", "divergence", "final_time",
-    "residual_speed", "max_abs_theta", "max_real_part", "linearly_stable",
+    "model",
+    "v_max",
+    "kv_bound",
+    "k_v",
+    "k_v_over_bound",
+    "final_H",
+    "max_abs_H_first_half",
+    "max_abs_H_second_half",
+    "growth_ratio",
+    "drift_H",
+    "bounded",
+    "diverged",
+    "divergence",
+    "final_time",
+    "residual_speed",
+    "max_abs_theta",
+    "max_real_part",
+    "linearly_stable",
     "decoupled_integrators",
 )
 
 
 def _positive_floats(path: str, values, *, length: int | None = None) -> tuple[float, ...]:
     """A sequence of finite numbers > 0 (``length`` of them, or at least one) as floats."""
-    return tuple(float(v) for v in check_sequence(path, values, item=lambda v: is_finite_number(v) and v > 0,
-                                                  items="finite numbers > 0", length=length))
+    return tuple(
+        float(v)
+        for v in check_sequence(
+            path, values, item=lambda v: is_finite_number(v) and v > 0, items="finite numbers > 0", length=length
+        )
+    )
 
 
 @dataclass
@@ -169,8 +187,7 @@ class EnergyStudyConfig:
     # models.
     plant: PlanarParams = field(default_factory=PlanarParams)
     # Controller gains; its k_v is replaced by each swept value.
-    controller: PlanarControllerParams = field(
-        default_factory=PlanarControllerParams)
+    controller: PlanarControllerParams = field(default_factory=PlanarControllerParams)
 
     def __post_init__(self):
         self.validate()
@@ -181,18 +198,28 @@ class EnergyStudyConfig:
         owner = "EnergyStudyConfig"
         self.k_v = _positive_floats(f"{owner}.k_v", self.k_v)
         self.v_max = _positive_floats(f"{owner}.v_max", self.v_max)
-        self.models = check_sequence(f"{owner}.models", self.models, item=lambda m: m in PLANAR_DYNAMICS,
-                                     items=f"names from {PLANAR_DYNAMICS}", distinct=True)
+        self.models = check_sequence(
+            f"{owner}.models",
+            self.models,
+            item=lambda m: m in PLANAR_DYNAMICS,
+            items=f"names from {PLANAR_DYNAMICS}",
+            distinct=True,
+        )
         check_in(f"{owner}.k_v_units", self.k_v_units, K_V_UNITS)
         check_positive(f"{owner}.duration", self.duration)
-        check_range(f"{owner}.log_period", self.log_period, 0.0, self.duration / 4, low_open=True,
-                    why="s; at most duration / 4")
+        check_range(
+            f"{owner}.log_period", self.log_period, 0.0, self.duration / 4, low_open=True, why="s; at most duration / 4"
+        )
         check_range(f"{owner}.accuracy", self.accuracy, 0.0, 1.0, low_open=True, high_open=True)
         check_at_least(f"{owner}.bounded_ratio", self.bounded_ratio, 1.0)
         check_positive(f"{owner}.drift_fraction", self.drift_fraction, allow_zero=True)
         check_range(f"{owner}.max_tilt", self.max_tilt, 0.0, math.pi, low_open=True, why="rad")
-        check_at_least(f"{owner}.max_steps_per_second", self.max_steps_per_second, 1.0 / ENERGY_FLOW_MAX_STEP,
-                       why="1/s: one step per planar.ENERGY_FLOW_MAX_STEP")
+        check_at_least(
+            f"{owner}.max_steps_per_second",
+            self.max_steps_per_second,
+            1.0 / ENERGY_FLOW_MAX_STEP,
+            why="1/s: one step per planar.ENERGY_FLOW_MAX_STEP",
+        )
         bracket = _positive_floats(f"{owner}.stability_bracket", self.stability_bracket, length=2)
         if not bracket[0] < bracket[1]:
             fail(f"{owner}.stability_bracket", f"must be two numbers 0 < lo < hi (1/s), got {bracket}")
@@ -219,9 +246,8 @@ class EnergyStudyConfig:
 # Linear stability at hover.
 # --------------------------------------------------------------------------
 
-def closed_loop_stability(params: PlanarParams,
-                          controller_params: PlanarControllerParams
-                          ) -> tuple[float, list[str]]:
+
+def closed_loop_stability(params: PlanarParams, controller_params: PlanarControllerParams) -> tuple[float, list[str]]:
     """``(max_real_part, decoupled_integrators)`` of make_planar_diagram
     linearised at its default context (hover at the origin): the largest
     real part of the eigenvalues (1/s) after removing the states whose
@@ -230,32 +256,34 @@ def closed_loop_stability(params: PlanarParams,
     context = diagram.CreateDefaultContext()
     A = Linearize(diagram, context).A()
     # The plant's own names (x, theta, ...), and H for the energy integrator.
-    names = ["H" if name.startswith("planar.energy:") else name.split(":", 1)[1]
-             for name in continuous_state_names(diagram, context)]
+    names = [
+        "H" if name.startswith("planar.energy:") else name.split(":", 1)[1]
+        for name in continuous_state_names(diagram, context)
+    ]
     decoupled = np.all(A == 0.0, axis=0)
     keep = ~decoupled
     eigenvalues = np.linalg.eigvals(A[np.ix_(keep, keep)])
-    return (float(np.max(eigenvalues.real)),
-            [name for name, d in zip(names, decoupled) if d])
+    return (float(np.max(eigenvalues.real)), [name for name, d in zip(names, decoupled) if d])
 
 
-def kv_stability_limit(params: PlanarParams,
-                       controller_params: PlanarControllerParams,
-                       bracket: tuple[float, float] = (0.01, 200.0), *,
-                       rtol: float = 1e-6) -> float:
+def kv_stability_limit(
+    params: PlanarParams,
+    controller_params: PlanarControllerParams,
+    bracket: tuple[float, float] = (0.01, 200.0),
+    *,
+    rtol: float = 1e-6,
+) -> float:
     """The k_v (1/s) at which closed_loop_stability's max real part crosses
     zero, by bisection on ``bracket`` (lo, hi) to relative width ``rtol``.
     Returns inf if the loop is stable at hi; raises ConfigError if it is
     unstable at lo. Assumes a single crossing in the bracket."""
+
     def stable(k_v):
-        return closed_loop_stability(
-            params, dataclasses.replace(controller_params, k_v=k_v))[0] < 0
+        return closed_loop_stability(params, dataclasses.replace(controller_params, k_v=k_v))[0] < 0
 
     lo, hi = (float(b) for b in bracket)
     if not stable(lo):
-        raise ConfigError(
-            f"kv_stability_limit.bracket: the loop is unstable already at "
-            f"k_v = {lo} 1/s")
+        raise ConfigError(f"kv_stability_limit.bracket: the loop is unstable already at k_v = {lo} 1/s")
     if stable(hi):
         return math.inf
     while hi - lo > rtol * hi:
@@ -267,6 +295,7 @@ def kv_stability_limit(params: PlanarParams,
 # --------------------------------------------------------------------------
 # One run.
 # --------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class _Case:
@@ -293,8 +322,16 @@ def _run_case(case: _Case) -> dict[str, Any]:
     pickle it."""
     x0 = np.zeros(len(PLANAR_STATE_NAMES))
     x0[state_index("v_x")] = case.v_max
-    run = simulate_energy_flow(case.plant, case.controller, x0, case.duration, accuracy=case.accuracy,
-                               log_period=case.log_period, max_tilt=case.max_tilt, max_steps=case.max_steps)
+    run = simulate_energy_flow(
+        case.plant,
+        case.controller,
+        x0,
+        case.duration,
+        accuracy=case.accuracy,
+        log_period=case.log_period,
+        max_tilt=case.max_tilt,
+        max_steps=case.max_steps,
+    )
     divergence = run.divergence
     t, H, T = run.time, run.energy, case.duration
     first = _max_abs(H[t < 0.5 * T])
@@ -305,15 +342,13 @@ def _run_case(case: _Case) -> dict[str, Any]:
         growth = 0.0 if second == 0.0 else math.inf
     third_quarter = H[(t >= 0.5 * T) & (t < 0.75 * T)]
     last_quarter = H[t >= 0.75 * T]
-    drift = (float(np.mean(last_quarter) - np.mean(third_quarter))
-             if third_quarter.size and last_quarter.size else math.nan)
+    drift = (
+        float(np.mean(last_quarter) - np.mean(third_quarter)) if third_quarter.size and last_quarter.size else math.nan
+    )
     diverged = divergence is not None or not np.all(np.isfinite(H))
-    bounded = bool(not diverged
-                   and second <= case.bounded_ratio * first
-                   and abs(drift) <= case.drift_fraction * first)
+    bounded = bool(not diverged and second <= case.bounded_ratio * first and abs(drift) <= case.drift_fraction * first)
     tail = run.time >= 0.75 * case.duration
-    max_real_part, decoupled = closed_loop_stability(
-        case.plant, case.controller)
+    max_real_part, decoupled = closed_loop_stability(case.plant, case.controller)
     return dict(
         model=case.plant.dynamics,
         v_max=case.v_max,
@@ -343,8 +378,8 @@ def _run_case(case: _Case) -> dict[str, Any]:
 # The study.
 # --------------------------------------------------------------------------
 
-def energy_study(config: EnergyStudyConfig | None = None,
-                 executor=None) -> dict[str, Any]:
+
+def energy_study(config: EnergyStudyConfig | None = None, executor=None) -> dict[str, Any]:
     """Runs every (model, v_max, k_v) of ``config`` (default
     EnergyStudyConfig()) on ``executor`` (a concurrent.futures.Executor,
     None = serial; see analysis.parallel) and returns
@@ -361,22 +396,27 @@ def energy_study(config: EnergyStudyConfig | None = None,
     start = time.perf_counter()
     max_steps = int(math.ceil(config.max_steps_per_second * config.duration))
     cases = [
-        _Case(plant=config.plant_for(model),
-              controller=dataclasses.replace(config.controller, k_v=k_v),
-              v_max=v_max, duration=config.duration,
-              log_period=config.log_period, accuracy=config.accuracy,
-              bounded_ratio=config.bounded_ratio,
-              drift_fraction=config.drift_fraction,
-              max_tilt=config.max_tilt,
-              max_steps=max_steps)
+        _Case(
+            plant=config.plant_for(model),
+            controller=dataclasses.replace(config.controller, k_v=k_v),
+            v_max=v_max,
+            duration=config.duration,
+            log_period=config.log_period,
+            accuracy=config.accuracy,
+            bounded_ratio=config.bounded_ratio,
+            drift_fraction=config.drift_fraction,
+            max_tilt=config.max_tilt,
+            max_steps=max_steps,
+        )
         for model in config.models
-        for v_max in config.v_max for k_v in config.gains(v_max)
+        for v_max in config.v_max
+        for k_v in config.gains(v_max)
     ]
     runs = map_ordered(_run_case, cases, executor)
-    limits = {model: kv_stability_limit(config.plant_for(model),
-                                        config.controller,
-                                        config.stability_bracket)
-              for model in config.models}
+    limits = {
+        model: kv_stability_limit(config.plant_for(model), config.controller, config.stability_bracket)
+        for model in config.models
+    }
     return dict(
         config=dataclasses.asdict(config),
         models=list(config.models),
@@ -388,7 +428,8 @@ def energy_study(config: EnergyStudyConfig | None = None,
             f"{config.bounded_ratio:g} * max|H| over t < T/2, and "
             f"|mean H over t >= 3T/4 - mean H over T/2 <= t < 3T/4| <= "
             f"{config.drift_fraction:g} * max|H| over t < T/2 "
-            f"(T = {config.duration:g} s)"),
+            f"(T = {config.duration:g} s)"
+        ),
         runs=runs,
         wall_time_s=time.perf_counter() - start,
     )
@@ -396,8 +437,7 @@ def energy_study(config: EnergyStudyConfig | None = None,
 
 def _json_value(value):
     if isinstance(value, float) and not math.isfinite(value):
-        return None if math.isnan(value) else (
-            "inf" if value > 0 else "-inf")
+        return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
     if isinstance(value, (list, tuple)):
         return [_json_value(v) for v in value]
     if isinstance(value, dict):
@@ -409,8 +449,7 @@ def energy_summary(result: dict[str, Any]) -> dict[str, Any]:
     """The JSON-ready summary of an energy_study result: everything but the
     traces; non-finite floats become None (nan) or "inf"/"-inf"."""
     summary = {key: value for key, value in result.items() if key != "runs"}
-    summary["runs"] = [{key: run[key] for key in SUMMARY_RUN_KEYS}
-                       for run in result["runs"]]
+    summary["runs"] = [{key: run[key] for key in SUMMARY_RUN_KEYS} for run in result["runs"]]
     return _json_value(summary)
 
 
@@ -421,13 +460,11 @@ def relative_drift(run: dict[str, Any]) -> float:
     return abs(run["drift_H"]) / first if first > 0.0 else math.nan
 
 
-def format_energy_table(result: dict[str, Any], model: str | None = None
-                        ) -> str:
+def format_energy_table(result: dict[str, Any], model: str | None = None) -> str:
     """The runs of ``model`` (all if None) as a Markdown table, one row per
     run, the model in the first column."""
     if model is not None and model not in result["models"]:
-        raise ConfigError(f"format_energy_table.model: must be one of "
-                          f"{result['models']}, got {model!r}")
+        raise ConfigError(f"format_energy_table.model: must be one of {result['models']}, got {model!r}")
     lines = [
         "| model | v_max (m/s) | k_v (1/s) | k_v / bound "
         "| max\\|H\\| 1st half (J) "
@@ -439,8 +476,7 @@ def format_energy_table(result: dict[str, Any], model: str | None = None
     for run in result["runs"]:
         if model is not None and run["model"] != model:
             continue
-        bounded = "yes" if run["bounded"] else (
-            "diverged" if run["diverged"] else "no")
+        bounded = "yes" if run["bounded"] else ("diverged" if run["diverged"] else "no")
         lines.append(
             f"| {run['model']} | {run['v_max']:g} | {run['k_v']:.3g} "
             f"| {run['k_v_over_bound']:.3g} "
@@ -449,5 +485,6 @@ def format_energy_table(result: dict[str, Any], model: str | None = None
             f"| {run['drift_H']:+.2g} "
             f"| {run['final_H']:.3g} | {bounded} "
             f"| {run['residual_speed']:.2g} "
-            f"| {run['max_real_part']:+.3g} |")
+            f"| {run['max_real_part']:+.3g} |"
+        )
     return "\n".join(lines)

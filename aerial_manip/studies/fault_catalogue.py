@@ -39,8 +39,16 @@ def fault_outcome(name: str, summary: dict, expected: dict) -> dict:
     responses = [r["response"] for r in summary["fault_responses"]]
     aborted = bool(summary["phases"] and summary["phases"][-1]["name"] == "abort")
     matches = responses == list(expected["responses"]) and aborted == bool(expected["abort"])
-    return dict(case=name, faults=summary["faults"], responses=responses, expected_responses=expected["responses"],
-                aborted=aborted, abort_reason=summary["abort_reason"], safe=bool(summary["safe"]),
-                max_distance_to_target_m=summary["safety"]["max_distance_to_target_m"],
-                max_joint_torque_ratio=summary["safety"]["max_joint_torque_ratio"],
-                sim_time_s=summary["sim_time_s"], as_expected=bool(matches and summary["safe"]))
+    return dict(
+        case=name,
+        faults=summary["faults"],
+        responses=responses,
+        expected_responses=expected["responses"],
+        aborted=aborted,
+        abort_reason=summary["abort_reason"],
+        safe=bool(summary["safe"]),
+        max_distance_to_target_m=summary["safety"]["max_distance_to_target_m"],
+        max_joint_torque_ratio=summary["safety"]["max_joint_torque_ratio"],
+        sim_time_s=summary["sim_time_s"],
+        as_expected=bool(matches and summary["safe"]),
+    )

@@ -31,9 +31,15 @@ def interaction_power(hover: HoverDiagram, fuselage_state, ft_wrench) -> np.ndar
     return np.einsum("ni,ni->n", wrench[:, :3] @ R_Hm.T, w_H) + np.einsum("ni,ni->n", wrench[:, 3:] @ R_Hm.T, v_m_H)
 
 
-def roll_step_response(hover: HoverDiagram, trim: Trim, *, step_rad_s2: float = 1.0,
-                       duration_s: float = 0.2, log_period_s: float | None = None,
-                       accuracy: float = 1e-6) -> HoverRun:
+def roll_step_response(
+    hover: HoverDiagram,
+    trim: Trim,
+    *,
+    step_rad_s2: float = 1.0,
+    duration_s: float = 0.2,
+    log_period_s: float | None = None,
+    accuracy: float = 1e-6,
+) -> HoverRun:
     """The run after a roll step with the roll/pitch loops opened, from the trimmed hover.
 
     From ``trim`` of ``hover``, the roll/pitch loops are opened and a roll step of
@@ -51,17 +57,26 @@ def roll_step_response(hover: HoverDiagram, trim: Trim, *, step_rad_s2: float = 
             opened.diagram.GetInputPort(name).FixValue(context, hover.diagram.GetInputPort(name).Eval(trim.context))
     context.SetContinuousState(trim.context.get_continuous_state_vector().CopyToVector())
     opened.diagram.GetInputPort("angular_acceleration_command").FixValue(
-        context, u_dot_trim + np.array([step_rad_s2, 0.0]))
-    return simulate_hover(opened, context, duration_s, accuracy=accuracy,
-                          log_period_s=log_period_s if log_period_s is not None else duration_s / 100)
+        context, u_dot_trim + np.array([step_rad_s2, 0.0])
+    )
+    return simulate_hover(
+        opened,
+        context,
+        duration_s,
+        accuracy=accuracy,
+        log_period_s=log_period_s if log_period_s is not None else duration_s / 100,
+    )
 
 
-def cross_coupling_ratio(hover: HoverDiagram, trim: Trim, *, step_rad_s2: float = 1.0,
-                         window_s: float = 0.2) -> float:
+def cross_coupling_ratio(
+    hover: HoverDiagram, trim: Trim, *, step_rad_s2: float = 1.0, window_s: float = 0.2, accuracy: float = 1e-6
+) -> float:
     """RMS pitch rate over RMS roll rate in the first ``window_s`` after a roll step
-    (``roll_step_response``). A spinning rotor turns it into pitch rate (the 90° phase
-    shift)."""
-    return pitch_per_roll_rate(roll_step_response(hover, trim, step_rad_s2=step_rad_s2, duration_s=window_s))
+    (``roll_step_response``, the integrator's target ``accuracy``). A spinning rotor turns
+    it into pitch rate (the 90° phase shift)."""
+    return pitch_per_roll_rate(
+        roll_step_response(hover, trim, step_rad_s2=step_rad_s2, duration_s=window_s, accuracy=accuracy)
+    )
 
 
 def pitch_per_roll_rate(run: HoverRun) -> float:
@@ -90,7 +105,8 @@ def step_metrics(time_s, position, target, *, band: float = 0.02) -> dict:
     return dict(
         position_error_final_m=float(error[-1]),
         overshoot_percent=float(max(0.0, (progress.max() - step) / step * 100.0)) if step > 0 else 0.0,
-        settling_time_s=(float(time_s[outside[-1] + 1]) if outside.size else 0.0) if settled else None)
+        settling_time_s=(float(time_s[outside[-1] + 1]) if outside.size else 0.0) if settled else None,
+    )
 
 
 def cog_distances(hover: HoverDiagram, run: HoverRun):
@@ -120,8 +136,11 @@ def _step_response(hover: HoverDiagram, trim: Trim, step_m: float, duration_s: f
     if step_m != 0:
         metrics = step_metrics(run.time, run.fuselage_state[:, 3:6], target)
     else:
-        metrics = dict(position_error_final_m=float(np.linalg.norm(run.fuselage_state[-1, 3:6] - target)),
-                       overshoot_percent=0.0, settling_time_s=0.0)
+        metrics = dict(
+            position_error_final_m=float(np.linalg.norm(run.fuselage_state[-1, 3:6] - target)),
+            overshoot_percent=0.0,
+            settling_time_s=0.0,
+        )
     # Deviation from where the helicopter would rest (its trim, moved by the step), and of
     # its attitude from the trim's (roll, pitch, yaw).
     deviation = np.linalg.norm(run.fuselage_state[:, 3:6] - (p_trim + target - commanded), axis=1)
@@ -135,21 +154,28 @@ def _step_response(hover: HoverDiagram, trim: Trim, step_m: float, duration_s: f
 
 
 def _arm_metrics(hover: HoverDiagram, run: HoverRun) -> dict:
-    """End-effector error and the arm CoG's distances (to the plane P and to the yaw
-    axis, both for every mode so that the modes compare on either)."""
+    """End-effector error and the arm CoG's distances, m: ``cog_distance_rms_m`` to the
+    plane P and to the yaw axis (both for every mode so that the modes compare on either),
+    and ``cog_distance_to_reference_rms_m``, the controller's own distance to the
+    reference its mode pulls toward (``cog_distance_reference``: "plane" or "yaw_axis")."""
     if run.ee_position_error is None:
         return {}
     error = np.linalg.norm(run.ee_position_error, axis=1)
     plane, axis = cog_distances(hover, run)
-    return dict(ee_position_error_rms_m=rms(error), ee_position_error_max_m=float(error.max()),
-                cog_plane_distance_rms_m=rms(run.cog_distance[:, 0]), cog_distance_to=hover.scenario.impedance.mode,
-                cog_distance_rms_m=dict(plane=rms(plane), yaw_axis=rms(axis)))
+    return dict(
+        ee_position_error_rms_m=rms(error),
+        ee_position_error_max_m=float(error.max()),
+        cog_distance_to_reference_rms_m=rms(run.cog_distance[:, 0]),
+        cog_distance_reference=hover.scenario.impedance.mode,
+        cog_distance_rms_m=dict(plane=rms(plane), yaw_axis=rms(axis)),
+    )
 
 
 def _linearization_summary(hover: HoverDiagram, result: HoverLinearization) -> dict:
     trim = result.trim
     return dict(
-        trim_converged=result.converged, equilibrium_residual=trim.residual,
+        trim_converged=result.converged,
+        equilibrium_residual=trim.residual,
         rotor_limits_binding=list(trim.limits_binding),
         trim_position_m=hover.fuselage_state(trim.context)[3:6].tolist(),
         trim_attitude_rad=hover.fuselage_state(trim.context)[0:3].tolist(),
@@ -158,7 +184,8 @@ def _linearization_summary(hover: HoverDiagram, result: HoverLinearization) -> d
         max_real_part=float(result.modes[0].eigenvalue.real) if result.modes else None,
         slowest_modes=[m.as_dict() for m in result.modes[:8]],
         # No equilibrium (e.g. the 8-DoF yaw joint keeps turning): no eigenvalues either.
-        cross_coupling_ratio=cross_coupling_ratio(hover, trim) if result.converged else None)
+        cross_coupling_ratio=cross_coupling_ratio(hover, trim) if result.converged else None,
+    )
 
 
 @dataclass
@@ -172,8 +199,7 @@ class HoverStudy:
     summary: dict
 
 
-def hover_study(scenario: Scenario, *, step_m: float = 2.0, duration_s: float = 15.0,
-                ee_target_W=None) -> HoverStudy:
+def hover_study(scenario: Scenario, *, step_m: float = 2.0, duration_s: float = 15.0, ee_target_W=None) -> HoverStudy:
     """Trim, linearise, measure cross-coupling, simulate a step along x; returns the diagram,
     the run, its target and the summary (``report.hover.write_hover_study`` writes them).
 
@@ -183,8 +209,9 @@ def hover_study(scenario: Scenario, *, step_m: float = 2.0, duration_s: float = 
     Without an equilibrium the run starts from the best point the trim found.
     """
     if not (np.isfinite(step_m) and np.isfinite(duration_s) and duration_s > 0):
-        raise ConfigError(f"hover study: step must be finite and duration > 0, got step {step_m} m, "
-                          f"duration {duration_s} s")
+        raise ConfigError(
+            f"hover study: step must be finite and duration > 0, got step {step_m} m, duration {duration_s} s"
+        )
     start = time.perf_counter()
     hover = make_hover_diagram(scenario)
     context = hover_context(hover)
@@ -198,13 +225,22 @@ def hover_study(scenario: Scenario, *, step_m: float = 2.0, duration_s: float = 
     metrics.update(_arm_metrics(hover, run))
     control = hover.scenario.helicopter_control
     summary = dict(
-        trim_converged=linearization.pop("trim_converged"), airframe=scenario.airframe.name,
-        decoupling=control.decoupling, compensator=control.compensator, coupling=scenario.coupling,
-        rotor_model=scenario.rotor.model, decoupling_rotor_model=control.decoupling_rotor_model,
+        trim_converged=linearization.pop("trim_converged"),
+        airframe=scenario.airframe.name,
+        decoupling=control.decoupling,
+        compensator=control.compensator,
+        coupling=scenario.coupling,
+        rotor_model=scenario.rotor.model,
+        decoupling_rotor_model=control.decoupling_rotor_model,
         disturbance=scenario.disturbance.enabled,
         turbulence=scenario.turbulence.intensity if scenario.turbulence.enabled else "off",
-        k_v_1_s=control.k_v_1_s, **linearization, step_m=step_m,
-        **metrics, diverged=run.divergence is not None,
+        k_v_1_s=control.k_v_1_s,
+        **linearization,
+        step_m=step_m,
+        **metrics,
+        diverged=run.divergence is not None,
         divergence=str(run.divergence) if run.divergence is not None else None,
-        sim_time_s=float(run.time[-1]) if len(run.time) else 0.0, wall_time_s=time.perf_counter() - start)
+        sim_time_s=float(run.time[-1]) if len(run.time) else 0.0,
+        wall_time_s=time.perf_counter() - start,
+    )
     return HoverStudy(hover=hover, run=run, target=target, summary=summary)

@@ -93,8 +93,9 @@ def chi2_interval(runs: int, dimension: int, confidence: float) -> tuple[float, 
 def estimation_errors(truth: np.ndarray, estimate: np.ndarray) -> np.ndarray:
     """(N, 9): true minus estimated position (m, W), velocity (m/s, W) and the attitude
     error δθ = Log(R̂ᵀ R) (rad, in H) of fuselage states (N, 12)."""
-    theta = np.array([so3_log(Re.T @ Rt) for Re, Rt in zip(rotations_WH(estimate[:, 0:3]),
-                                                           rotations_WH(truth[:, 0:3]))]).reshape(-1, 3)
+    theta = np.array(
+        [so3_log(Re.T @ Rt) for Re, Rt in zip(rotations_WH(estimate[:, 0:3]), rotations_WH(truth[:, 0:3]))]
+    ).reshape(-1, 3)
     return np.concatenate([truth[:, 3:6] - estimate[:, 3:6], truth[:, 9:12] - estimate[:, 9:12], theta], axis=1)
 
 
@@ -129,10 +130,10 @@ class NeesStudy:
     """The ensemble's average NEES per time and block, with the χ² interval."""
 
     config: NeesStudyConfig
-    time: np.ndarray                       # (K,) s
-    average_nees: dict                     # block -> (K,) ε̄(k)
-    intervals: dict                        # block -> (low, high)
-    dimensions: dict                       # block -> n
+    time: np.ndarray  # (K,) s
+    average_nees: dict  # block -> (K,) ε̄(k)
+    intervals: dict  # block -> (low, high)
+    dimensions: dict  # block -> n
     errors_rms: dict = field(default_factory=dict)  # ground truth, over runs and times
 
     def fraction_inside(self, block: str) -> float:
@@ -147,19 +148,32 @@ class NeesStudy:
         blocks = {}
         for name, values in self.average_nees.items():
             low, high = self.intervals[name]
-            blocks[name] = dict(dimension=self.dimensions[name], interval=[low, high],
-                                fraction_inside=self.fraction_inside(name),
-                                fraction_above=float(np.mean(values > high)),
-                                fraction_below=float(np.mean(values < low)),
-                                time_average=float(values.mean()), min=float(values.min()),
-                                max=float(values.max()), verdict=verdict(float(values.mean()), low, high))
+            blocks[name] = dict(
+                dimension=self.dimensions[name],
+                interval=[low, high],
+                fraction_inside=self.fraction_inside(name),
+                fraction_above=float(np.mean(values > high)),
+                fraction_below=float(np.mean(values < low)),
+                time_average=float(values.mean()),
+                min=float(values.min()),
+                max=float(values.max()),
+                verdict=verdict(float(values.mean()), low, high),
+            )
         c = self.config
-        return dict(runs=c.runs, duration_s=c.duration_s, start_s=c.start_s, seed=c.seed, confidence=c.confidence,
-                    times=len(self.time), blocks=blocks, errors_rms=self.errors_rms)
+        return dict(
+            runs=c.runs,
+            duration_s=c.duration_s,
+            start_s=c.start_s,
+            seed=c.seed,
+            confidence=c.confidence,
+            times=len(self.time),
+            blocks=blocks,
+            errors_rms=self.errors_rms,
+        )
 
 
 def verdict(time_average: float, low: float, high: float) -> str:
-    """"consistent", "optimistic" (P too small: ε̄ above the interval) or "pessimistic"
+    """ "consistent", "optimistic" (P too small: ε̄ above the interval) or "pessimistic"
     (below), from where the time average of ε̄ lies against the per-time interval (lenient:
     an average over times varies less than one time's ε̄)."""
     if time_average > high:
@@ -167,8 +181,9 @@ def verdict(time_average: float, low: float, high: float) -> str:
     return "pessimistic" if time_average < low else "consistent"
 
 
-def navigation_consistency(config: NeesStudyConfig | None = None, setup: NavigationHoverSetup | None = None, *,
-                           executor=None) -> NeesStudy:
+def navigation_consistency(
+    config: NeesStudyConfig | None = None, setup: NavigationHoverSetup | None = None, *, executor=None
+) -> NeesStudy:
     """The average NEES of ``config.runs`` navigation hovers of ``setup`` (its
     ``duration_s`` replaced by the config's) on ``executor`` (None: serially)."""
     config = copy.deepcopy(config) if config is not None else NeesStudyConfig()
@@ -183,7 +198,10 @@ def navigation_consistency(config: NeesStudyConfig | None = None, setup: Navigat
     dimensions = {name: block.stop - block.start for name, block in NEES_BLOCKS.items()}
     intervals = {name: chi2_interval(config.runs, n, config.confidence) for name, n in dimensions.items()}
     errors = np.concatenate([r.errors[:length] for r in results])
-    rms = {name: float(math.sqrt(np.mean(np.sum(errors[:, block] ** 2, axis=1)))) for name, block in
-           (("position_m", slice(0, 3)), ("velocity_m_s", slice(3, 6)), ("attitude_rad", slice(6, 9)))}
-    return NeesStudy(config=config, time=time, average_nees=average, intervals=intervals, dimensions=dimensions,
-                     errors_rms=rms)
+    rms = {
+        name: float(math.sqrt(np.mean(np.sum(errors[:, block] ** 2, axis=1))))
+        for name, block in (("position_m", slice(0, 3)), ("velocity_m_s", slice(3, 6)), ("attitude_rad", slice(6, 9)))
+    }
+    return NeesStudy(
+        config=config, time=time, average_nees=average, intervals=intervals, dimensions=dimensions, errors_rms=rms
+    )

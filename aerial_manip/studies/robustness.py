@@ -151,8 +151,12 @@ class RobustnessConfig:
 
     def validate(self) -> "RobustnessConfig":
         """Raises ConfigError naming the first bad field and its allowed range. Returns self."""
-        for name, allowed in (("variants", VARIANTS), ("cases", CASES), ("errors", ERROR_KINDS),
-                              ("arm_control", ARM_CONTROLS)):
+        for name, allowed in (
+            ("variants", VARIANTS),
+            ("cases", CASES),
+            ("errors", ERROR_KINDS),
+            ("arm_control", ARM_CONTROLS),
+        ):
             values = getattr(self, name)
             if not values:
                 raise ConfigError(f"robustness.{name}: give at least one")
@@ -163,8 +167,9 @@ class RobustnessConfig:
             if len(set(values)) != len(values):
                 raise ConfigError(f"robustness.{name}: repeated name in {values}")
         if "hold" not in self.arm_control and all(case in _HOLD_ONLY_CASES for case in self.cases):
-            raise ConfigError("robustness.cases: the swing drives the joint hold; with arm_control active only, "
-                              "give free or pole")
+            raise ConfigError(
+                "robustness.cases: the swing drives the joint hold; with arm_control active only, give free or pole"
+            )
         if not self.levels:
             raise ConfigError("robustness.levels: give at least one")
         for level in self.levels:
@@ -179,8 +184,10 @@ class RobustnessConfig:
             if not (math.isfinite(value) and 0.0 < value < 1.0):
                 raise ConfigError(f"robustness.{name}: must be in (0, 1), got {value}")
         if not (math.isfinite(self.cog_offset_per_level_m) and 0.0 < self.cog_offset_per_level_m <= 0.2):
-            raise ConfigError(f"robustness.cog_offset_per_level_m: must be in (0, 0.2] m (at level 0.5 a quarter of "
-                              f"the hub-torque limit), got {self.cog_offset_per_level_m}")
+            raise ConfigError(
+                f"robustness.cog_offset_per_level_m: must be in (0, 0.2] m (at level 0.5 a quarter of "
+                f"the hub-torque limit), got {self.cog_offset_per_level_m}"
+            )
         for name in ("swing_settle_s", "swing_accuracy", "swing_log_period_s", "trim_settle_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
@@ -207,8 +214,9 @@ class ModelErrors:
     def apply(self, hover, context) -> None:
         """Writes the perturbed bodies into the true plant's context (the rotor errors are
         in the diagram: ``true_rotor``)."""
-        apply_inertial_errors(hover.am, hover.am.plant.GetMyContextFromRoot(context), self.inertial,
-                              self.fuselage_cog_offset_H_m)
+        apply_inertial_errors(
+            hover.am, hover.am.plant.GetMyContextFromRoot(context), self.inertial, self.fuselage_cog_offset_H_m
+        )
 
     def true_rotor(self, scenario: Scenario):
         """The rotor the physics runs (None: the nominal one)."""
@@ -217,9 +225,13 @@ class ModelErrors:
         rotor = scenario.rotor_config()
         f = self.rotor_lag_factor
         return dataclasses.replace(
-            rotor, spin_inertia_kg_m2=rotor.spin_inertia_kg_m2 * self.rotor_momentum_factor,
-            **{name: min(getattr(rotor, name) * f, MAX_ROTOR_BANDWIDTH_HZ)
-               for name in ("lift_bandwidth_hz", "torque_bandwidth_hz", "yaw_bandwidth_hz")})
+            rotor,
+            spin_inertia_kg_m2=rotor.spin_inertia_kg_m2 * self.rotor_momentum_factor,
+            **{
+                name: min(getattr(rotor, name) * f, MAX_ROTOR_BANDWIDTH_HZ)
+                for name in ("lift_bandwidth_hz", "torque_bandwidth_hz", "yaw_bandwidth_hz")
+            },
+        )
 
 
 def draw_model_errors(am, rng: np.random.Generator, level: float, config: RobustnessConfig) -> ModelErrors:
@@ -233,7 +245,8 @@ def draw_model_errors(am, rng: np.random.Generator, level: float, config: Robust
         inertial=inertial if "inertial" in kinds else {},
         fuselage_cog_offset_H_m=offset.tolist() if "cog" in kinds else [0.0, 0.0, 0.0],
         rotor_momentum_factor=float(momentum) if "rotor_momentum" in kinds else 1.0,
-        rotor_lag_factor=float(lag) if "rotor_lag" in kinds else 1.0)
+        rotor_lag_factor=float(lag) if "rotor_lag" in kinds else 1.0,
+    )
 
 
 def grasp_the_pole(hover, trim) -> object:
@@ -381,21 +394,40 @@ def nominal_reference(args) -> dict:
     hover = case_hover(scenario, variant, case, arm_control)
     lin, _ = _case_linearization(hover, None, config, case)
     if not lin.converged:
-        raise RuntimeError(f"robustness: the nominal {variant} hover ({arm_control}, {case}) does not trim "
-                           f"(max |ẋ| = {lin.trim.residual:.3g})")
+        raise RuntimeError(
+            f"robustness: the nominal {variant} hover ({arm_control}, {case}) does not trim "
+            f"(max |ẋ| = {lin.trim.residual:.3g})"
+        )
     band = hover.scenario.helicopter_control.k_u_1_s
     mode = fuselage_attitude_mode(lin.moving_modes, config.fuselage_mode_share, band)
-    return dict(variant=variant, arm_control=arm_control, case=case, mode=mode_record(mode), max_rate_1_s=band,
-                state_names=list(lin.moving_state_names),
-                configuration_vector=mode.vector[_configuration_indices(lin.moving_state_names)])
+    return dict(
+        variant=variant,
+        arm_control=arm_control,
+        case=case,
+        mode=mode_record(mode),
+        max_rate_1_s=band,
+        state_names=list(lin.moving_state_names),
+        configuration_vector=mode.vector[_configuration_indices(lin.moving_state_names)],
+    )
 
 
 def _linear_measures(lin, reference: dict, damping_threshold: float) -> dict:
     """Stability, the followed fuselage mode and the least-damped mode of a trimmed hover
     (None where undefined)."""
-    out = dict(trimmed=lin.converged, residual=float(lin.trim.residual), stable=False, max_real_part=None,
-               fuselage_mode=None, fuselage_mode_damping=None, fuselage_mode_mac=None, least_damped_mode=None,
-               min_damping=None, above_threshold=False, num_states=None, frozen_states=[])
+    out = dict(
+        trimmed=lin.converged,
+        residual=float(lin.trim.residual),
+        stable=False,
+        max_real_part=None,
+        fuselage_mode=None,
+        fuselage_mode_damping=None,
+        fuselage_mode_mac=None,
+        least_damped_mode=None,
+        min_damping=None,
+        above_threshold=False,
+        num_states=None,
+        frozen_states=[],
+    )
     if not lin.converged:
         return out
     hover_modes = lin.moving_modes
@@ -403,11 +435,18 @@ def _linear_measures(lin, reference: dict, damping_threshold: float) -> dict:
     followed, mac = follow_mode(reference, hover_modes, lin.moving_state_names)
     least = min(hover_modes, key=lambda m: m.damping_ratio)
     stable = max_real < 0.0
-    out.update(stable=stable, max_real_part=max_real, num_states=len(lin.state_names),
-               frozen_states=list(lin.frozen_states), fuselage_mode=mode_record(followed),
-               fuselage_mode_damping=followed.damping_ratio, fuselage_mode_mac=mac,
-               least_damped_mode=mode_record(least), min_damping=least.damping_ratio,
-               above_threshold=bool(stable and followed.damping_ratio >= damping_threshold))
+    out.update(
+        stable=stable,
+        max_real_part=max_real,
+        num_states=len(lin.state_names),
+        frozen_states=list(lin.frozen_states),
+        fuselage_mode=mode_record(followed),
+        fuselage_mode_damping=followed.damping_ratio,
+        fuselage_mode_mac=mac,
+        least_damped_mode=mode_record(least),
+        min_damping=least.damping_ratio,
+        above_threshold=bool(stable and followed.damping_ratio >= damping_threshold),
+    )
     return out
 
 
@@ -415,30 +454,44 @@ def _linear_case(hover, errors, config, case, reference) -> dict:
     lin, settled = _case_linearization(hover, errors, config, case)
     out = dict(**_linear_measures(lin, reference, config.damping_threshold), settled_before_trim=settled)
     if case == "pole" and lin.converged:
-        out["grasp_force_N"] = float(np.linalg.norm(hover.diagram.GetOutputPort("grasp_force").Eval(
-            lin.trim.context)))
+        out["grasp_force_N"] = float(np.linalg.norm(hover.diagram.GetOutputPort("grasp_force").Eval(lin.trim.context)))
     return out
 
 
 def _swing_case(hover, errors, config, case, reference) -> dict:
     lin, settled = _perturbed_linearization(hover, errors, config)
     trim = lin.trim
-    out = dict(trimmed=trim.converged, settled_before_trim=settled, diverged=None, peak_attitude_error_deg=None,
-               energy_peak_J=None, energy_final_J=None, peak_joint_speed_fraction=None)
+    out = dict(
+        trimmed=trim.converged,
+        settled_before_trim=settled,
+        diverged=None,
+        peak_attitude_error_deg=None,
+        energy_peak_J=None,
+        energy_final_J=None,
+        peak_joint_speed_fraction=None,
+    )
     if not trim.converged:
         return out
     swing = hover.scenario.arm_swing
-    run = simulate_hover(hover, trim.context, swing.start_s + swing.period_s + config.swing_settle_s,
-                         log_period_s=config.swing_log_period_s, accuracy=config.swing_accuracy)
+    run = simulate_hover(
+        hover,
+        trim.context,
+        swing.start_s + swing.period_s + config.swing_settle_s,
+        log_period_s=config.swing_log_period_s,
+        accuracy=config.swing_accuracy,
+    )
     trimmed_attitude = hover.fuselage_state(trim.context)[:2]
     power = interaction_power(hover, run.fuselage_state, run.ft_wrench)
     energy = np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(run.time))])
     rated = np.array([j.velocity_upper_limits()[0] for j in hover.am.arm_joints])
     swinging = [j - 1 for j in swing.joints]
-    out.update(diverged=run.divergence is not None,
-               peak_attitude_error_deg=float(np.degrees(np.abs(run.fuselage_state[:, :2] - trimmed_attitude).max())),
-               energy_peak_J=float(np.abs(energy).max()), energy_final_J=float(energy[-1]),
-               peak_joint_speed_fraction=float((np.abs(run.arm_state[:, 7:]).max(axis=0) / rated)[swinging].max()))
+    out.update(
+        diverged=run.divergence is not None,
+        peak_attitude_error_deg=float(np.degrees(np.abs(run.fuselage_state[:, :2] - trimmed_attitude).max())),
+        energy_peak_J=float(np.abs(energy).max()),
+        energy_final_J=float(energy[-1]),
+        peak_joint_speed_fraction=float((np.abs(run.arm_state[:, 7:]).max(axis=0) / rated)[swinging].max()),
+    )
     return out
 
 
@@ -477,8 +530,9 @@ def _median(values) -> float | None:
 
 def _least_damped_name(rows: list[dict]) -> str | None:
     """The most frequent largest state of the rows' least-damped modes (plant: dropped)."""
-    names = [r["least_damped_mode"]["dominant_states"][0].removeprefix("plant:") for r in rows
-             if r.get("least_damped_mode")]
+    names = [
+        r["least_damped_mode"]["dominant_states"][0].removeprefix("plant:") for r in rows if r.get("least_damped_mode")
+    ]
     return max(set(names), key=names.count) if names else None
 
 
@@ -488,24 +542,27 @@ def _summarise(case: str, rows: list[dict]) -> dict:
         return dict(
             not_diverged=_fraction(finished),
             median_peak_attitude_error_deg=_median([r["peak_attitude_error_deg"] for r in rows]),
-            max_peak_attitude_error_deg=max((r["peak_attitude_error_deg"] for r in rows
-                                             if r["peak_attitude_error_deg"] is not None), default=None),
+            max_peak_attitude_error_deg=max(
+                (r["peak_attitude_error_deg"] for r in rows if r["peak_attitude_error_deg"] is not None), default=None
+            ),
             median_energy_peak_J=_median([r["energy_peak_J"] for r in rows]),
             max_energy_peak_J=max((r["energy_peak_J"] for r in rows if r["energy_peak_J"] is not None), default=None),
-            median_peak_joint_speed_fraction=_median([r["peak_joint_speed_fraction"] for r in rows]))
+            median_peak_joint_speed_fraction=_median([r["peak_joint_speed_fraction"] for r in rows]),
+        )
     dampings = [r["fuselage_mode_damping"] for r in rows if r["fuselage_mode_damping"] is not None]
     macs = [r["fuselage_mode_mac"] for r in rows if r["fuselage_mode_mac"] is not None]
-    return dict(stable=_fraction([r["stable"] for r in rows]),
-                above_threshold=_fraction([r["above_threshold"] for r in rows]),
-                trimmed=int(sum(r["trimmed"] for r in rows)),
-                median_fuselage_mode_damping=_median(dampings),
-                min_fuselage_mode_damping=float(min(dampings)) if dampings else None,
-                min_fuselage_mode_mac=float(min(macs)) if macs else None,
-                median_min_damping=_median([r["min_damping"] for r in rows]),
-                min_min_damping=min((r["min_damping"] for r in rows if r["min_damping"] is not None), default=None),
-                least_damped_state=_least_damped_name(rows),
-                worst_max_real_part=max((r["max_real_part"] for r in rows if r["max_real_part"] is not None),
-                                        default=None))
+    return dict(
+        stable=_fraction([r["stable"] for r in rows]),
+        above_threshold=_fraction([r["above_threshold"] for r in rows]),
+        trimmed=int(sum(r["trimmed"] for r in rows)),
+        median_fuselage_mode_damping=_median(dampings),
+        min_fuselage_mode_damping=float(min(dampings)) if dampings else None,
+        min_fuselage_mode_mac=float(min(macs)) if macs else None,
+        median_min_damping=_median([r["min_damping"] for r in rows]),
+        min_min_damping=min((r["min_damping"] for r in rows if r["min_damping"] is not None), default=None),
+        least_damped_state=_least_damped_name(rows),
+        worst_max_real_part=max((r["max_real_part"] for r in rows if r["max_real_part"] is not None), default=None),
+    )
 
 
 def _first_failing_level(per_level: dict, key: str) -> float | None:
@@ -532,35 +589,66 @@ def robustness_study(config: RobustnessConfig, scenario: Scenario | None = None,
     keys = [(variant, arm, case) for variant in config.variants for arm in config.arm_control for case in linear_cases]
     nominal = map_ordered(nominal_reference, [(scenario, config, *key) for key in keys], executor=executor)
     references = {key: ref for key, ref in zip(keys, nominal)}
-    jobs = [(scenario, config, variant, level, int(np.random.SeedSequence([config.seed, j, i]).generate_state(1)[0]),
-             {(arm, case): references[(variant, arm, case)] for arm in config.arm_control for case in linear_cases})
-            for variant in config.variants for j, level in enumerate(config.levels) for i in range(config.samples)]
+    jobs = [
+        (
+            scenario,
+            config,
+            variant,
+            level,
+            int(np.random.SeedSequence([config.seed, j, i]).generate_state(1)[0]),
+            {(arm, case): references[(variant, arm, case)] for arm in config.arm_control for case in linear_cases},
+        )
+        for variant in config.variants
+        for j, level in enumerate(config.levels)
+        for i in range(config.samples)
+    ]
     results = map_ordered(sample_robustness, jobs, executor=executor)
-    summary = dict(airframe=config.airframe, samples_per_level=config.samples, seed=config.seed,
-                   levels=list(config.levels), cases=list(config.cases), arm_control=list(config.arm_control),
-                   errors=list(config.errors), cog_offset_per_level_m=config.cog_offset_per_level_m,
-                   damping_threshold=config.damping_threshold, fuselage_mode_share=config.fuselage_mode_share,
-                   nominal_fuselage_mode={}, variants={}, first_failing_level={})
+    summary = dict(
+        airframe=config.airframe,
+        samples_per_level=config.samples,
+        seed=config.seed,
+        levels=list(config.levels),
+        cases=list(config.cases),
+        arm_control=list(config.arm_control),
+        errors=list(config.errors),
+        cog_offset_per_level_m=config.cog_offset_per_level_m,
+        damping_threshold=config.damping_threshold,
+        fuselage_mode_share=config.fuselage_mode_share,
+        nominal_fuselage_mode={},
+        variants={},
+        first_failing_level={},
+    )
     for variant in config.variants:
         rows = [r for r in results if r["variant"] == variant]
         summary["variants"][variant], summary["first_failing_level"][variant] = {}, {}
         summary["nominal_fuselage_mode"][variant] = {
-            arm: {case: references[(variant, arm, case)]["mode"] for case in linear_cases} for arm in config.arm_control}
+            arm: {case: references[(variant, arm, case)]["mode"] for case in linear_cases} for arm in config.arm_control
+        }
         for arm in config.arm_control:
             cases = {}
             for case in config.cases:
                 if not config.runs(arm, case):
                     continue
                 cases[case] = {
-                    f"{level:g}": dict(**_summarise(case, [r[arm][case] for r in rows if r["level"] == level]),
-                                       samples=[dict(seed=r["seed"], errors=r["errors"], **r[arm][case])
-                                                for r in rows if r["level"] == level])
-                    for level in config.levels}
+                    f"{level:g}": dict(
+                        **_summarise(case, [r[arm][case] for r in rows if r["level"] == level]),
+                        samples=[
+                            dict(seed=r["seed"], errors=r["errors"], **r[arm][case])
+                            for r in rows
+                            if r["level"] == level
+                        ],
+                    )
+                    for level in config.levels
+                }
             summary["variants"][variant][arm] = cases
             summary["first_failing_level"][variant][arm] = {
-                case: {key: _first_failing_level(per_level, key) for key in ("stable", "above_threshold", "not_diverged")
-                       if key in next(iter(per_level.values()))}
-                for case, per_level in cases.items()}
+                case: {
+                    key: _first_failing_level(per_level, key)
+                    for key in ("stable", "above_threshold", "not_diverged")
+                    if key in next(iter(per_level.values()))
+                }
+                for case, per_level in cases.items()
+            }
     return summary
 
 
@@ -587,13 +675,19 @@ def format_robustness_table(summary: dict) -> str:
     header, rule = ["variant", "arm", "error"], ["---", "---", "---:"]
     for case in cases:
         if case == "swing":
-            header += ["(c) not diverged", "(c) peak attitude error, ° median (max)",
-                       "(c) energy max \\|H\\|, J median (max)"]
+            header += [
+                "(c) not diverged",
+                "(c) peak attitude error, ° median (max)",
+                "(c) energy max \\|H\\|, J median (max)",
+            ]
             rule += ["---", "---:", "---:"]
         else:
-            header += [f"{titles[case]} stable (trimmed)", f"{titles[case]} fuselage ζ ≥ {threshold:g}",
-                       f"{titles[case]} fuselage ζ median (min), match ≥", f"{titles[case]} least-damped ζ median "
-                       "(min), state"]
+            header += [
+                f"{titles[case]} stable (trimmed)",
+                f"{titles[case]} fuselage ζ ≥ {threshold:g}",
+                f"{titles[case]} fuselage ζ median (min), match ≥",
+                f"{titles[case]} least-damped ζ median (min), state",
+            ]
             rule += ["---", "---", "---:", "---"]
     rows = ["| " + " | ".join(header) + " |", "|" + "|".join(rule) + "|"]
     for variant, per_arm in summary["variants"].items():
@@ -607,18 +701,22 @@ def format_robustness_table(summary: dict) -> str:
                         continue
                     c = per_case[case][key]
                     if case == "swing":
-                        cells += [_fraction_text(c["not_diverged"]),
-                                  f"{_number(c['median_peak_attitude_error_deg'], '.2f')} "
-                                  f"({_number(c['max_peak_attitude_error_deg'], '.2f')})",
-                                  f"{_number(c['median_energy_peak_J'], '.1f')} "
-                                  f"({_number(c['max_energy_peak_J'], '.1f')})"]
+                        cells += [
+                            _fraction_text(c["not_diverged"]),
+                            f"{_number(c['median_peak_attitude_error_deg'], '.2f')} "
+                            f"({_number(c['max_peak_attitude_error_deg'], '.2f')})",
+                            f"{_number(c['median_energy_peak_J'], '.1f')} ({_number(c['max_energy_peak_J'], '.1f')})",
+                        ]
                     else:
-                        cells += [f"{_fraction_text(c['stable'])} ({c['trimmed']})", _fraction_text(c["above_threshold"]),
-                                  f"{_number(c['median_fuselage_mode_damping'], '.3f')} "
-                                  f"({_number(c['min_fuselage_mode_damping'], '.3f')}), "
-                                  f"{_number(c['min_fuselage_mode_mac'], '.2f')}",
-                                  f"{_number(c['median_min_damping'], '.3f')} ({_number(c['min_min_damping'], '.3f')}), "
-                                  f"{c['least_damped_state'] or '–'}"]
+                        cells += [
+                            f"{_fraction_text(c['stable'])} ({c['trimmed']})",
+                            _fraction_text(c["above_threshold"]),
+                            f"{_number(c['median_fuselage_mode_damping'], '.3f')} "
+                            f"({_number(c['min_fuselage_mode_damping'], '.3f')}), "
+                            f"{_number(c['min_fuselage_mode_mac'], '.2f')}",
+                            f"{_number(c['median_min_damping'], '.3f')} ({_number(c['min_min_damping'], '.3f')}), "
+                            f"{c['least_damped_state'] or '–'}",
+                        ]
                 rows.append("| " + " | ".join(cells) + " |")
     return "\n".join(rows)
 
@@ -631,8 +729,10 @@ def format_nominal_modes(summary: dict) -> str:
         for arm, per_case in per_arm.items():
             for case, mode in per_case.items():
                 states = ", ".join(s.removeprefix("plant:") for s in mode["dominant_states"])
-                lines.append(f"{variant} ({arm}, {case}): {mode['frequency_hz']:.3f} Hz, ζ {mode['damping_ratio']:.3f}, "
-                             f"roll/pitch share {mode['roll_pitch_share']:.2f}; {states}")
+                lines.append(
+                    f"{variant} ({arm}, {case}): {mode['frequency_hz']:.3f} Hz, ζ {mode['damping_ratio']:.3f}, "
+                    f"roll/pitch share {mode['roll_pitch_share']:.2f}; {states}"
+                )
     return "\n".join(lines)
 
 
@@ -641,15 +741,20 @@ def format_first_failures(summary: dict) -> str:
     unstable, its fuselage mode drops below the damping threshold, or (swing) diverges;
     "never" up to the largest level."""
     largest = f"±{100 * max(summary['levels']):g} %"
-    names = dict(stable="unstable", above_threshold=f"fuselage ζ < {summary['damping_threshold']:g}",
-                 not_diverged="diverged")
+    names = dict(
+        stable="unstable", above_threshold=f"fuselage ζ < {summary['damping_threshold']:g}", not_diverged="diverged"
+    )
     lines = []
     for variant, per_arm in summary["first_failing_level"].items():
         for arm, per_case in per_arm.items():
             parts = []
             for case, keys in per_case.items():
-                text = ", ".join(f"{names[key]} from ±{100 * level:g} %" if level is not None
-                                 else f"never {names[key]} up to {largest}" for key, level in keys.items())
+                text = ", ".join(
+                    f"{names[key]} from ±{100 * level:g} %"
+                    if level is not None
+                    else f"never {names[key]} up to {largest}"
+                    for key, level in keys.items()
+                )
                 parts.append(f"{case}: {text}")
             lines.append(f"{variant} ({arm}): " + "; ".join(parts))
     return "\n".join(lines)

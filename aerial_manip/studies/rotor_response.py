@@ -34,12 +34,17 @@ def rotor_at_hover(layout: RotorLayout, rotor: RotorConfig, lift_N: float):
 def frequency_response(system, context, input_port: str, output_port: str, frequencies_hz) -> np.ndarray:
     """G(j 2π f) (len(f), outputs, inputs), complex: ``Linearize`` of ``system`` at
     ``context`` from ``input_port`` to ``output_port`` (other inputs held as fixed there)."""
-    linear = Linearize(system, context, input_port_index=system.GetInputPort(input_port).get_index(),
-                       output_port_index=system.GetOutputPort(output_port).get_index())
+    linear = Linearize(
+        system,
+        context,
+        input_port_index=system.GetInputPort(input_port).get_index(),
+        output_port_index=system.GetOutputPort(output_port).get_index(),
+    )
     A, B, C, D = linear.A(), linear.B(), linear.C(), linear.D()
     identity = np.eye(A.shape[0])
-    return np.array([C @ np.linalg.solve(2j * np.pi * f * identity - A, B) + D
-                     for f in np.asarray(frequencies_hz, float)])
+    return np.array(
+        [C @ np.linalg.solve(2j * np.pi * f * identity - A, B) + D for f in np.asarray(frequencies_hz, float)]
+    )
 
 
 def rate_to_moment(system, context, frequencies_hz) -> np.ndarray:

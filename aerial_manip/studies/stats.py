@@ -20,7 +20,11 @@ def wilson_interval(successes: int, trials: int, z: float = Z_95) -> tuple[float
     denominator = 1.0 + z * z / trials
     centre = (p + z * z / (2 * trials)) / denominator
     half = z * math.sqrt(p * (1.0 - p) / trials + z * z / (4 * trials * trials)) / denominator
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # At 0 or all successes the bound is exactly 0 or 1 (centre ∓ half cancel); rounding
+    # left 1 − 1e-16, below the proportion itself (a negative error bar in plot_campaign).
+    low = 0.0 if successes == 0 else max(0.0, centre - half)
+    high = 1.0 if successes == trials else min(1.0, centre + half)
+    return low, high
 
 
 def distribution(values) -> dict:
@@ -29,8 +33,15 @@ def distribution(values) -> dict:
     if values.size == 0:
         return dict(count=0, min=None, p5=None, median=None, mean=None, p95=None, max=None)
     p5, median, p95 = np.percentile(values, [5, 50, 95])
-    return dict(count=int(values.size), min=float(values.min()), p5=float(p5), median=float(median),
-                mean=float(values.mean()), p95=float(p95), max=float(values.max()))
+    return dict(
+        count=int(values.size),
+        min=float(values.min()),
+        p5=float(p5),
+        median=float(median),
+        mean=float(values.mean()),
+        p95=float(p95),
+        max=float(values.max()),
+    )
 
 
 def phase_mask(time_s, phases, names) -> np.ndarray:
@@ -47,4 +58,4 @@ def rms(values, mask=None) -> float | None:
     values = np.asarray(values, float)
     if mask is not None:
         values = values[mask]
-    return float(np.sqrt(np.mean(values ** 2))) if values.size else None
+    return float(np.sqrt(np.mean(values**2))) if values.size else None

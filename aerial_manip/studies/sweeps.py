@@ -80,15 +80,17 @@ def kv_eigenvalues(scenario: Scenario, kv_values) -> list[np.ndarray]:
     for k in (k0, k1):
         result = trim_and_linearize(make_hover_diagram(with_parameter(scenario, "k_v", k)))
         if not result.converged:
-            raise ConfigError(f"sweep k_v: the hover at k_v = {k:g} 1/s has no equilibrium "
-                              f"(max |xdot| {result.trim.residual:.1e})")
+            raise ConfigError(
+                f"sweep k_v: the hover at k_v = {k:g} 1/s has no equilibrium (max |xdot| {result.trim.residual:.1e})"
+            )
         matrices.append(result.linear.A())
     slope = (matrices[1] - matrices[0]) / (k1 - k0)
     return [np.linalg.eigvals(matrices[0] + (float(k) - k0) * slope) for k in kv_values]
 
 
-def stability_map(scenario: Scenario, parameter_x: str, values_x, parameter_y: str, values_y,
-                  executor=None, progress=None) -> dict:
+def stability_map(
+    scenario: Scenario, parameter_x: str, values_x, parameter_y: str, values_y, executor=None, progress=None
+) -> dict:
     """Max real eigenvalue on a grid of two parameters (a 2-D stability map);
     ``progress(done, total)`` as the grid's points finish."""
     values_x, values_y = [float(v) for v in values_x], [float(v) for v in values_y]
@@ -97,6 +99,7 @@ def stability_map(scenario: Scenario, parameter_x: str, values_x, parameter_y: s
         for x in values_x:
             jobs.append((with_parameter(with_parameter(scenario, parameter_x, x), parameter_y, y), parameter_x, x))
     flat = _collect(jobs, executor, progress)
-    grid = [flat[i * len(values_x):(i + 1) * len(values_x)] for i in range(len(values_y))]
-    return dict(parameter_x=parameter_x, values_x=values_x, parameter_y=parameter_y, values_y=values_y,
-                max_real_part=grid)
+    grid = [flat[i * len(values_x) : (i + 1) * len(values_x)] for i in range(len(values_y))]
+    return dict(
+        parameter_x=parameter_x, values_x=values_x, parameter_y=parameter_y, values_y=values_y, max_real_part=grid
+    )

@@ -59,8 +59,13 @@ class HoverDiagram:
         return self.diagram.GetOutputPort("fuselage_state").Eval(context)
 
 
-def make_hover_diagram(scenario: Scenario | None = None, *, open_attitude_loop: bool = False,
-                       true_rotor: RotorConfig | None = None, time_step: float = 0.0) -> HoverDiagram:
+def make_hover_diagram(
+    scenario: Scenario | None = None,
+    *,
+    open_attitude_loop: bool = False,
+    true_rotor: RotorConfig | None = None,
+    time_step: float = 0.0,
+) -> HoverDiagram:
     """The hover closed loop (continuous unless ``time_step`` > 0).
 
     The arm is held in joint space (PD + gravity compensation) when
@@ -115,13 +120,21 @@ def make_hover_diagram(scenario: Scenario | None = None, *, open_attitude_loop: 
         builder.ExportOutput(am.plant.get_state_output_port(am.scene), "pole_state")
         builder.ExportOutput(environment.grasp.GetOutputPort("grasp_force"), "grasp_force")
     turbulence = turbulence_forces(builder, am, scenario, rotor_config=true_rotor)
-    helicopter = add_helicopter(builder, am, scenario, ft_wrench=ft.GetOutputPort("wrench"),
-                                extra_forces=extra_forces + turbulence, true_rotor=true_rotor,
-                                open_attitude_loop=open_attitude_loop, time_step=time_step)
+    helicopter = add_helicopter(
+        builder,
+        am,
+        scenario,
+        ft_wrench=ft.GetOutputPort("wrench"),
+        extra_forces=extra_forces + turbulence,
+        true_rotor=true_rotor,
+        open_attitude_loop=open_attitude_loop,
+        time_step=time_step,
+    )
     for force in turbulence:
         systems.update(wind=force.systems.wind, aerodynamic_loads=force.systems.loads)
-    systems.update(rotor=helicopter.rotor, position=helicopter.position, attitude=helicopter.attitude,
-                   yaw=helicopter.yaw)
+    systems.update(
+        rotor=helicopter.rotor, position=helicopter.position, attitude=helicopter.attitude, yaw=helicopter.yaw
+    )
     if helicopter.compensator is not None:
         systems["compensator"] = helicopter.compensator
     joint_target = None
@@ -149,16 +162,25 @@ def make_hover_diagram(scenario: Scenario | None = None, *, open_attitude_loop: 
     gains = scenario.helicopter_control
     name = f"hover_{scenario.airframe.name}_{gains.decoupling}" + ("_C" if gains.compensator else "")
     diagram.set_name(name if not arm.impedance else f"{name}_{scenario.coupling}")
-    return HoverDiagram(diagram=diagram, am=am, scenario=scenario, model=helicopter.model, helicopter=helicopter,
-                        arm=arm, systems=systems)
+    return HoverDiagram(
+        diagram=diagram,
+        am=am,
+        scenario=scenario,
+        model=helicopter.model,
+        helicopter=helicopter,
+        arm=arm,
+        systems=systems,
+    )
 
 
 def _arm_swing(am: AerialManipulator, scenario: Scenario):
     """The ArmJointSwing of ``scenario.arm_swing`` from the initial pose, at the rated
     joint speeds (the model's velocity limits) inside the joint ranges."""
     joints = am.arm_joints
-    limits = [np.array([getattr(j, name)()[0] for j in joints])
-              for name in ("position_lower_limits", "position_upper_limits", "velocity_upper_limits")]
+    limits = [
+        np.array([getattr(j, name)()[0] for j in joints])
+        for name in ("position_lower_limits", "position_upper_limits", "velocity_upper_limits")
+    ]
     q0 = scenario.initial_arm_pose()
     return ArmJointSwing(scenario.arm_swing, q0, joint_swing_amplitudes(scenario.arm_swing, q0, *limits))
 
@@ -170,8 +192,9 @@ def _export(builder, am, helicopter, arm, ft, *, yaw_from_arm: bool, open_attitu
     if not yaw_from_arm:
         builder.ExportInput(helicopter.yaw.GetInputPort("yaw_target"), "yaw_target")
     if open_attitude_loop:
-        builder.ExportInput(helicopter.attitude.GetInputPort("angular_acceleration_command"),
-                            "angular_acceleration_command")
+        builder.ExportInput(
+            helicopter.attitude.GetInputPort("angular_acceleration_command"), "angular_acceleration_command"
+        )
     builder.ExportOutput(plant.get_state_output_port(am.airframe), "fuselage_state")
     builder.ExportOutput(plant.get_generalized_acceleration_output_port(am.airframe), "fuselage_acceleration")
     builder.ExportOutput(plant.get_state_output_port(am.arm), "arm_state")
@@ -222,9 +245,10 @@ def discrete_context(discrete: HoverDiagram, continuous: HoverDiagram, context):
         if port.HasValue(context):
             discrete.diagram.GetInputPort(port.get_name()).FixValue(target, port.Eval(context))
     source_plant, target_plant = continuous.am.plant, discrete.am.plant
-    target_plant.SetPositionsAndVelocities(target_plant.GetMyContextFromRoot(target),
-                                           source_plant.GetPositionsAndVelocities(
-                                               source_plant.GetMyContextFromRoot(context)))
+    target_plant.SetPositionsAndVelocities(
+        target_plant.GetMyContextFromRoot(target),
+        source_plant.GetPositionsAndVelocities(source_plant.GetMyContextFromRoot(context)),
+    )
     for system in continuous.diagram.GetSystems():
         if system is source_plant:
             continue

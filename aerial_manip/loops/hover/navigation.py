@@ -44,9 +44,9 @@ class NavigationHoverSetup:
 class NavigationHoverRun:
     """The truth and the filter's estimate at the log times (rows)."""
 
-    time: np.ndarray        # (N,) s
-    truth: np.ndarray       # (N, 12) the true fuselage state [rpy, p, w_W, v]
-    estimate: np.ndarray    # (N, 12) the filter's
+    time: np.ndarray  # (N,) s
+    truth: np.ndarray  # (N, 12) the true fuselage state [rpy, p, w_W, v]
+    estimate: np.ndarray  # (N, 12) the filter's
     covariance: np.ndarray  # (N, N_ERROR, N_ERROR) its P (of its newest IMU sample)
     seed: int
 
@@ -64,12 +64,20 @@ def fly_navigation_hover(setup: NavigationHoverSetup, seed: int) -> NavigationHo
     rotor_speed = scenario.rotor.blades(scenario.airframe.name).speed_rad_s
     builder = DiagramBuilder()
     plant = builder.AddNamedSystem("hover", hover.diagram)
-    imu = builder.AddNamedSystem("imu", ImuSensor(setup.imu, seed=seed, gravity_m_s2=scenario.gravity_m_s2,
-                                                  rotor_speed_rad_s=rotor_speed))
+    imu = builder.AddNamedSystem(
+        "imu", ImuSensor(setup.imu, seed=seed, gravity_m_s2=scenario.gravity_m_s2, rotor_speed_rad_s=rotor_speed)
+    )
     gps = builder.AddNamedSystem("gps", GpsSensor(setup.gps, seed=seed))
-    navigation = builder.AddNamedSystem("navigation", NavigationFilter(
-        setup.estimator, imu=setup.imu, gps=setup.gps, gravity_m_s2=scenario.gravity_m_s2,
-        rotor_speed_rad_s=rotor_speed))
+    navigation = builder.AddNamedSystem(
+        "navigation",
+        NavigationFilter(
+            setup.estimator,
+            imu=setup.imu,
+            gps=setup.gps,
+            gravity_m_s2=scenario.gravity_m_s2,
+            rotor_speed_rad_s=rotor_speed,
+        ),
+    )
     fuselage = plant.GetOutputPort("fuselage_state")
     for sensor in (imu, gps):
         builder.Connect(fuselage, sensor.GetInputPort("fuselage_state"))
@@ -78,9 +86,14 @@ def fly_navigation_hover(setup: NavigationHoverSetup, seed: int) -> NavigationHo
         builder.Connect(imu.GetOutputPort(name), navigation.GetInputPort(f"imu_{name}"))
     for name in ("position", "velocity", "sample_time"):
         builder.Connect(gps.GetOutputPort(name), navigation.GetInputPort(f"gps_{name}"))
-    loggers = {name: LogVectorOutput(port, builder, setup.log_period_s) for name, port in
-               (("truth", fuselage), ("estimate", navigation.GetOutputPort("fuselage_state")),
-                ("covariance", navigation.GetOutputPort("covariance")))}
+    loggers = {
+        name: LogVectorOutput(port, builder, setup.log_period_s)
+        for name, port in (
+            ("truth", fuselage),
+            ("estimate", navigation.GetOutputPort("fuselage_state")),
+            ("covariance", navigation.GetOutputPort("covariance")),
+        )
+    }
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     hover_context = plant.GetMyMutableContextFromRoot(context)
@@ -92,7 +105,10 @@ def fly_navigation_hover(setup: NavigationHoverSetup, seed: int) -> NavigationHo
     ApplySimulatorConfig(DEFAULT_INTEGRATOR, simulator)
     simulator.AdvanceTo(setup.duration_s)
     logs = {name: log.FindLog(context) for name, log in loggers.items()}
-    return NavigationHoverRun(time=logs["truth"].sample_times().copy(), truth=logs["truth"].data().T.copy(),
-                              estimate=logs["estimate"].data().T.copy(),
-                              covariance=logs["covariance"].data().T.reshape(-1, N_ERROR, N_ERROR).copy(),
-                              seed=int(seed))
+    return NavigationHoverRun(
+        time=logs["truth"].sample_times().copy(),
+        truth=logs["truth"].data().T.copy(),
+        estimate=logs["estimate"].data().T.copy(),
+        covariance=logs["covariance"].data().T.reshape(-1, N_ERROR, N_ERROR).copy(),
+        seed=int(seed),
+    )

@@ -17,8 +17,7 @@ from aerial_manip.loops.hover.diagram import HoverDiagram
 # reference after a 0.5 m step it keeps the fuselage within ~3e-6 m and the arm within
 # ~7e-5 rad (every airframe and coupling mode, with the gust), 3-10x faster than
 # error-controlled RK3 at 1e-6 (the bench's hover integrator study measures both).
-DEFAULT_INTEGRATOR = SimulatorConfig(integration_scheme="runge_kutta2", max_step_size=0.005,
-                                     use_error_control=False)
+DEFAULT_INTEGRATOR = SimulatorConfig(integration_scheme="runge_kutta2", max_step_size=0.005, use_error_control=False)
 
 # The exported outputs a hover run logs (those the diagram has).
 LOGGED_PORTS = ("fuselage_state", "arm_state", "ft_wrench", "arm_torque", "ee_position_error", "cog_distance")
@@ -29,14 +28,14 @@ class HoverRun:
     """A simulated hover: logged signals (rows of time) and how the run ended."""
 
     time: np.ndarray
-    fuselage_state: np.ndarray   # (N, 12)
-    arm_state: np.ndarray        # (N, 14)
-    ft_wrench: np.ndarray        # (N, 6)
-    arm_torque: np.ndarray       # (N, 7)
+    fuselage_state: np.ndarray  # (N, 12)
+    arm_state: np.ndarray  # (N, 14)
+    ft_wrench: np.ndarray  # (N, 6)
+    arm_torque: np.ndarray  # (N, 7)
     divergence: Divergence | None
     wall_time_s: float
     ee_position_error: np.ndarray | None = None  # (N, 3), m, target − actual in W
-    cog_distance: np.ndarray | None = None       # (N, 1), m, to the plane P or the yaw axis
+    cog_distance: np.ndarray | None = None  # (N, 1), m, to the plane P or the yaw axis
 
     @property
     def body_rates(self) -> np.ndarray:
@@ -44,20 +43,28 @@ class HoverRun:
         return body_rates_series(self.fuselage_state)
 
 
-def simulate_hover(hover: HoverDiagram, context, duration_s: float, *,
-                   position_target=None, log_period_s: float = 0.01,
-                   accuracy: float | None = None, envelope: Envelope | None = Envelope(),
-                   config: SimulatorConfig | None = None) -> HoverRun:
+def simulate_hover(
+    hover: HoverDiagram,
+    context,
+    duration_s: float,
+    *,
+    position_target=None,
+    log_period_s: float = 0.01,
+    accuracy: float | None = None,
+    envelope: Envelope | None = Envelope(),
+    config: SimulatorConfig | None = None,
+) -> HoverRun:
     """Simulates the hover closed loop from ``context`` (not modified) for ``duration_s``.
 
     ``position_target`` (3, m) replaces the fixed target for the run (a step). A run
     that leaves ``envelope`` (None: no check) stops early; what was logged is kept and
     ``divergence`` says when and why. The hover diagram is simulated as it is (it gets
     no parent diagram, so its contexts keep working with ``GetMyContextFromRoot``); the
-    outputs are recorded after every integrator step and resampled onto a
-    ``log_period_s`` grid. The integrator: ``config`` (scheme, step, accuracy, error
-    control) if given, else error-controlled RK3 at ``accuracy`` if given (short
-    transients logged finer than 5 ms), else ``DEFAULT_INTEGRATOR``.
+    outputs are recorded after every integrator step (with fixed steps that divide
+    ``log_period_s``: after the steps on its grid) and resampled onto a ``log_period_s``
+    grid. The integrator: ``config`` (scheme, step, accuracy, error control) if given,
+    else error-controlled RK3 at ``accuracy`` if given (short transients logged finer than
+    5 ms), else ``DEFAULT_INTEGRATOR``.
     """
     diagram = hover.diagram
     run_context = context.Clone()
@@ -69,25 +76,42 @@ def simulate_hover(hover: HoverDiagram, context, duration_s: float, *,
     samples: dict[str, list] = {name: [] for name in ports}
     report = {}
 
-    def record(ctx):
-        times.append(ctx.get_time())
-        for name, port in ports.items():
-            samples[name].append(port.Eval(ctx).copy())
-        what = envelope_violation(fuselage_port.Eval(ctx), envelope) if envelope is not None else None
-        if what is not None:
-            report["divergence"] = Divergence(ctx.get_time(), what)
-            return EventStatus.ReachedTermination(None, what)
-        return EventStatus.DidNothing()
-
     simulator = Simulator(diagram, run_context)
     if config is None and accuracy is not None:
         simulator.get_mutable_integrator().set_target_accuracy(accuracy)
     else:
         ApplySimulatorConfig(config if config is not None else DEFAULT_INTEGRATOR, simulator)
+    t_start = run_context.get_time()
+    # Fixed steps that divide the log period put a step on every grid point: only those are
+    # recorded (evaluating the outputs, the F/T sensor's reaction forces among them, is
+    # ~1/3 of a hover's cost), and the resampling below reads them as they are. A step
+    # past a grid point that no step hit (an event's short step) is recorded too.
+    integrator = simulator.get_integrator()
+    ratio = log_period_s / integrator.get_maximum_step_size()
+    grid_only = integrator.get_fixed_step_mode() and abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1
+    last = [-np.inf]
+
+    def due(t: float) -> bool:
+        # On the grid, or past a grid point that no step hit.
+        periods = (t - t_start) / log_period_s
+        return abs(periods - round(periods)) < 1e-6 or t > last[0] + log_period_s * (1.0 + 1e-6)
+
+    def record(ctx):
+        t = ctx.get_time()
+        what = envelope_violation(fuselage_port.Eval(ctx), envelope) if envelope is not None else None
+        if not grid_only or what is not None or due(t):
+            last[0] = t
+            times.append(t)
+            for name, port in ports.items():
+                samples[name].append(port.Eval(ctx).copy())
+        if what is not None:
+            report["divergence"] = Divergence(t, what)
+            return EventStatus.ReachedTermination(None, what)
+        return EventStatus.DidNothing()
+
     simulator.set_monitor(record)
     simulator.Initialize()
     start = time.perf_counter()
-    t_start = run_context.get_time()
     try:
         simulator.AdvanceTo(t_start + duration_s)
     except RuntimeError as error:
@@ -105,8 +129,14 @@ def simulate_hover(hover: HoverDiagram, context, duration_s: float, *,
         return np.array([np.interp(grid, stamps, column) for column in data.T]).T
 
     optional = {name: resample(name) for name in ("ee_position_error", "cog_distance") if name in ports}
-    return HoverRun(time=grid - t_start, fuselage_state=resample("fuselage_state"),
-                    arm_state=resample("arm_state"), ft_wrench=resample("ft_wrench"),
-                    arm_torque=resample("arm_torque"), divergence=report.get("divergence"),
-                    wall_time_s=wall, ee_position_error=optional.get("ee_position_error"),
-                    cog_distance=optional.get("cog_distance"))
+    return HoverRun(
+        time=grid - t_start,
+        fuselage_state=resample("fuselage_state"),
+        arm_state=resample("arm_state"),
+        ft_wrench=resample("ft_wrench"),
+        arm_torque=resample("arm_torque"),
+        divergence=report.get("divergence"),
+        wall_time_s=wall,
+        ee_position_error=optional.get("ee_position_error"),
+        cog_distance=optional.get("cog_distance"),
+    )

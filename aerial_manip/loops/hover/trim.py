@@ -26,6 +26,7 @@ TRIM_TOLERANCE = 1e-8
 class Trim:
     """A trimmed hover: the root ``context`` at the equilibrium, the largest remaining
     ``|ẋ|`` there (``residual``), Newton's iterations and the rotor limits that bind."""
+
     context: Context
     residual: float  # max |ẋ| at the trimmed state
     iterations: int
@@ -39,8 +40,7 @@ class Trim:
         return bool(self.residual <= TRIM_TOLERANCE)
 
 
-def trim_hover(hover: HoverDiagram, context=None, *, tolerance: float = 1e-10,
-               max_iterations: int = 60) -> Trim:
+def trim_hover(hover: HoverDiagram, context=None, *, tolerance: float = 1e-10, max_iterations: int = 60) -> Trim:
     """Newton's method (with backtracking) on ẋ(x) = 0 over the whole continuous state,
     Jacobian by AutoDiff, until max |ẋ| ≤ ``tolerance``.
 
@@ -102,9 +102,13 @@ def state_jacobian(hover: HoverDiagram, context) -> np.ndarray:
 
 def linearize_hover(hover: HoverDiagram, trim: Trim, *, equilibrium_tolerance: float = 1e-6):
     """Drake's ``Linearize`` at the trim (no inputs, no outputs): (LinearSystem, state names)."""
-    linear = Linearize(hover.diagram, trim.context, input_port_index=InputPortSelection.kNoInput,
-                       output_port_index=OutputPortSelection.kNoOutput,
-                       equilibrium_check_tolerance=equilibrium_tolerance)
+    linear = Linearize(
+        hover.diagram,
+        trim.context,
+        input_port_index=InputPortSelection.kNoInput,
+        output_port_index=OutputPortSelection.kNoOutput,
+        equilibrium_check_tolerance=equilibrium_tolerance,
+    )
     return linear, continuous_state_names(hover.diagram, trim.context)
 
 

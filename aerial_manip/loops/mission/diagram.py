@@ -65,9 +65,11 @@ class MissionDiagram:
     loggers: dict
     # Sample period of every logger, s (most at LOG_PERIOD_S).
     log_periods: dict
-    mission: MissionScenario
-    # The scenario the diagram was built with (coupling and the mission's wall applied).
-    scenario: Scenario
+    # The mission as flown: the given MissionScenario with its ``scenario`` replaced by the
+    # one the diagram was built with (``flown_scenario``: the coupling mode's settings, the
+    # mission's wall, a pole-jam fault's breakaway force). The mission as given is not kept:
+    # there is one scenario per diagram.
+    flown: MissionScenario
 
 
 @dataclass
@@ -92,20 +94,31 @@ def _add_sensors(builder: DiagramBuilder, am: AerialManipulator, mission: Missio
     faults = {name: fault_windows(mission.faults, name) for name in ("imu", "gps", "ft", "joints", "vision")}
     # The IMU's rotor vibration at the airframe's (constant) rotor speed.
     rotor_speed = mission.scenario.rotor.blades(mission.scenario.airframe.name).speed_rad_s
-    imu = add("sensors.imu", ImuSensor(sensors.imu, seed=sensors.seed, gravity_m_s2=gravity, faults=faults["imu"],
-                                       rotor_speed_rad_s=rotor_speed))
+    imu = add(
+        "sensors.imu",
+        ImuSensor(
+            sensors.imu, seed=sensors.seed, gravity_m_s2=gravity, faults=faults["imu"], rotor_speed_rad_s=rotor_speed
+        ),
+    )
     gps = add("sensors.gps", GpsSensor(sensors.gps, seed=sensors.seed, faults=faults["gps"]))
     ft = add("sensors.ft", RealisticForceTorqueSensor(sensors.ft, seed=sensors.seed, faults=faults["ft"]))
     joints = add("sensors.joints", JointSensors(sensors.joints, seed=sensors.seed, faults=faults["joints"]))
     vision = add("sensors.vision", VisionSensor(sensors.vision, seed=sensors.seed, faults=faults["vision"]))
-    navigation = add("sensors.navigation_filter", NavigationFilter(mission.estimator, imu=sensors.imu, gps=sensors.gps,
-                                                                   gravity_m_s2=gravity, rotor_speed_rad_s=rotor_speed))
+    navigation = add(
+        "sensors.navigation_filter",
+        NavigationFilter(
+            mission.estimator, imu=sensors.imu, gps=sensors.gps, gravity_m_s2=gravity, rotor_speed_rad_s=rotor_speed
+        ),
+    )
     for sensor in (imu, gps):
         builder.Connect(plant.get_state_output_port(am.airframe), sensor.GetInputPort("fuselage_state"))
-    builder.Connect(plant.get_generalized_acceleration_output_port(am.airframe),
-                    imu.GetInputPort("fuselage_acceleration"))
-    for sensor, outputs in ((imu, ("attitude", "body_rates", "specific_force", "sample_time")),
-                            (gps, ("position", "velocity", "sample_time"))):
+    builder.Connect(
+        plant.get_generalized_acceleration_output_port(am.airframe), imu.GetInputPort("fuselage_acceleration")
+    )
+    for sensor, outputs in (
+        (imu, ("attitude", "body_rates", "specific_force", "sample_time")),
+        (gps, ("position", "velocity", "sample_time")),
+    ):
         prefix = "imu" if sensor is imu else "gps"
         for name in outputs:
             builder.Connect(sensor.GetOutputPort(name), navigation.GetInputPort(f"{prefix}_{name}"))
@@ -117,8 +130,7 @@ def _add_sensors(builder: DiagramBuilder, am: AerialManipulator, mission: Missio
     return _Sensors(imu=imu, gps=gps, ft=ft, joints=joints, vision=vision, navigation=navigation, arm_state=arm_state)
 
 
-def _add_vision(builder: DiagramBuilder, am: AerialManipulator, mission: MissionScenario, sensors: _Sensors,
-                X_HC):
+def _add_vision(builder: DiagramBuilder, am: AerialManipulator, mission: MissionScenario, sensors: _Sensors, X_HC):
     """What the tracker sees (the true camera pose, the pole's true grasp point), and the
     target tracker on the tracker's frames and the navigation estimate."""
     plant, add = am.plant, builder.AddNamedSystem
@@ -131,27 +143,49 @@ def _add_vision(builder: DiagramBuilder, am: AerialManipulator, mission: Mission
     builder.Connect(camera.GetOutputPort("X_WC"), sensors.vision.GetInputPort("X_WC"))
     builder.Connect(grasp_point.GetOutputPort("p_WT"), sensors.vision.GetInputPort("p_WT"))
     builder.Connect(fixing.get_output_port(), sensors.vision.GetInputPort("p_WF"))
-    tracker = add("sensors.target_tracker", TargetTracker(X_HC, mission.tracker, vision=mission.sensors.vision,
-                                                          period_s=1.0 / mission.sensors.imu.rate_hz))
-    for name, port in (("p_CT", "p_CT"), ("tracking", "tracking"), ("p_CF", "p_CF"),
-                       ("fixing_tracking", "fixing_tracking"), ("vision_sample_time", "sample_time")):
+    tracker = add(
+        "sensors.target_tracker",
+        TargetTracker(X_HC, mission.tracker, vision=mission.sensors.vision, period_s=1.0 / mission.sensors.imu.rate_hz),
+    )
+    for name, port in (
+        ("p_CT", "p_CT"),
+        ("tracking", "tracking"),
+        ("p_CF", "p_CF"),
+        ("fixing_tracking", "fixing_tracking"),
+        ("vision_sample_time", "sample_time"),
+    ):
         builder.Connect(sensors.vision.GetOutputPort(port), tracker.GetInputPort(name))
     builder.Connect(sensors.fuselage_state(), tracker.GetInputPort("fuselage_state"))
     return tracker, grasp_point
 
 
-def mission_scenario(mission: MissionScenario) -> Scenario:
-    """The physical scenario the mission flies: its coupling mode applied (``coupled``)
-    and, with ``mission.wall_from_mission``, the protection wall placed across the pull
-    (normal along W up expressed in m at a level hover, so the pull pushes into it;
-    ``wall_clearance_m`` beyond where the pole leaves its fixing)."""
+def flown_scenario(mission: MissionScenario) -> Scenario:
+    """The physical scenario that ``mission`` (as given) flies: its coupling mode applied
+    (``coupled``), a pole-jam fault's breakaway force written into the scene, and, with
+    ``mission.wall_from_mission``, the protection wall placed across the pull
+    (``_place_wall``; the plant it needs is built here and thrown away:
+    ``make_mission_diagram`` places the wall with its own)."""
+    scenario = _coupled_and_jammed(mission)
+    if not mission.mission.wall_from_mission:
+        return scenario
+    return _place_wall(scenario, mission, add_aerial_manipulator(DiagramBuilder(), scenario))
+
+
+def _coupled_and_jammed(mission: MissionScenario) -> Scenario:
+    """A copy of the mission's scenario with its coupling mode applied and a pole-jam
+    fault's breakaway force in the scene (what the plant is built from)."""
     scenario = coupled(mission.scenario)
     for jam in fault_windows(mission.faults, "pole"):  # a pole jammed far beyond its breakaway force
         scenario.scene.breakaway_force_N = jam.magnitude
-    if not mission.mission.wall_from_mission:
-        return scenario
-    builder = DiagramBuilder()
-    am = add_aerial_manipulator(builder, scenario)
+        scenario.scene.sliding_friction_N = min(scenario.scene.sliding_friction_N, jam.magnitude)
+    return scenario
+
+
+def _place_wall(scenario: Scenario, mission: MissionScenario, am: AerialManipulator) -> Scenario:
+    """``scenario`` (changed and returned) with the impedance controller's wall across the
+    pull: normal along W up expressed in m at a level hover, so the pull pushes into it,
+    ``wall_clearance_m`` beyond where the pole leaves its fixing; ``am``: the plant built
+    from ``scenario`` (the wall does not change it)."""
     X_Hm, X_H_tcp = am.X_Hm, am.X_H_tcp_default
     up_m = X_Hm.rotation().inverse() @ np.array([0.0, 0.0, 1.0])
     # The tcp at the grasp: the ready tcp lowered by the standoff (the hover goal).
@@ -170,12 +204,15 @@ def make_mission_diagram(mission: MissionScenario, *, meshcat=None) -> MissionDi
     jammed pole, the grasp, the supervisor, the loggers; optionally a Meshcat visualizer
     (for the replay)."""
     mission = copy.deepcopy(mission).validate()
-    scenario = mission_scenario(mission)
+    scenario = _coupled_and_jammed(mission)
     builder = DiagramBuilder()
     time_step = mission.plant_time_step_s
     am = add_aerial_manipulator(builder, scenario, time_step=time_step)
     if am.floating_joint is None:
         raise ConfigError("scenario.airframe.fixed_to_world: the mission needs a flying helicopter")
+    if mission.mission.wall_from_mission:  # as flown_scenario, with this plant
+        scenario = _place_wall(scenario, mission, am)
+    mission.scenario = scenario  # from here on the mission is the one flown
     plant = am.plant
     ft_ideal = add_ft_sensor(builder, am)
     sensors = _add_sensors(builder, am, mission, ft_ideal)
@@ -186,28 +223,56 @@ def make_mission_diagram(mission: MissionScenario, *, meshcat=None) -> MissionDi
     if scenario.disturbance.enabled:  # the lateral gust (its start in mission time); no target sway here
         gust = builder.AddNamedSystem("disturbance.gust", FuselageGust(int(am.fuselage.index()), scenario.disturbance))
         forces.append(gust.get_output_port())
-    helicopter = add_helicopter(builder, am, scenario, ft_wrench=sensors.ft.GetOutputPort("wrench"),
-                                fuselage_state=sensors.fuselage_state(), arm_state=sensors.arm_state.get_output_port(),
-                                rates=rates, extra_forces=forces, time_step=time_step,
-                                rotor_limit_windows=fault_windows(mission.faults, "rotor"))
-    arm = add_arm_controller(builder, am, scenario, arm_state=sensors.arm_state.get_output_port(),
-                             fuselage_state=sensors.fuselage_state(), rate_hz=rates.arm_hz, time_step=time_step)
+    helicopter = add_helicopter(
+        builder,
+        am,
+        scenario,
+        ft_wrench=sensors.ft.GetOutputPort("wrench"),
+        fuselage_state=sensors.fuselage_state(),
+        arm_state=sensors.arm_state.get_output_port(),
+        rates=rates,
+        extra_forces=forces,
+        time_step=time_step,
+        rotor_limit_windows=fault_windows(mission.faults, "rotor"),
+    )
+    arm = add_arm_controller(
+        builder,
+        am,
+        scenario,
+        arm_state=sensors.arm_state.get_output_port(),
+        fuselage_state=sensors.fuselage_state(),
+        rate_hz=rates.arm_hz,
+        time_step=time_step,
+    )
     builder.Connect(arm.torque, sensors.joints.GetInputPort("arm_torque"))
-    X_HC = plant.CalcRelativeTransform(am.default_context, am.fuselage.body_frame(),
-                                       plant.GetFrameByName("camera", am.airframe))
+    X_HC = plant.CalcRelativeTransform(
+        am.default_context, am.fuselage.body_frame(), plant.GetFrameByName("camera", am.airframe)
+    )
     tracker, grasp_point = _add_vision(builder, am, mission, sensors, X_HC)
     X_H_tcp = am.X_H_tcp_default
     hover_point = hover_point_W(am.grasp_point_W, X_H_tcp.translation(), mission.mission.standoff_m)
-    supervisor = builder.AddNamedSystem("mission.supervisor", MissionSupervisor(
-        mission.mission, hover_point_W=hover_point, ready_tcp_H=X_H_tcp, X_Hm=am.X_Hm,
-        insertion_depth_m=scenario.scene.insertion_depth_m))
-    for name, port in (("fuselage_state", sensors.fuselage_state()), ("p_HT", tracker.GetOutputPort("p_HT")),
-                       ("v_HT", tracker.GetOutputPort("v_HT")), ("target_valid", tracker.GetOutputPort("valid")),
-                       ("p_HF", tracker.GetOutputPort("p_HF")), ("v_HF", tracker.GetOutputPort("v_HF")),
-                       ("fixing_valid", tracker.GetOutputPort("fixing_valid")),
-                       ("ee_position_m", arm.controller.GetOutputPort("ee_position_m")),
-                       ("ft_wrench", sensors.ft.GetOutputPort("wrench")),
-                       ("navigation_health", sensors.navigation.GetOutputPort("health"))):
+    supervisor = builder.AddNamedSystem(
+        "mission.supervisor",
+        MissionSupervisor(
+            mission.mission,
+            hover_point_W=hover_point,
+            ready_tcp_H=X_H_tcp,
+            X_Hm=am.X_Hm,
+            insertion_depth_m=scenario.scene.insertion_depth_m,
+        ),
+    )
+    for name, port in (
+        ("fuselage_state", sensors.fuselage_state()),
+        ("p_HT", tracker.GetOutputPort("p_HT")),
+        ("v_HT", tracker.GetOutputPort("v_HT")),
+        ("target_valid", tracker.GetOutputPort("valid")),
+        ("p_HF", tracker.GetOutputPort("p_HF")),
+        ("v_HF", tracker.GetOutputPort("v_HF")),
+        ("fixing_valid", tracker.GetOutputPort("fixing_valid")),
+        ("ee_position_m", arm.controller.GetOutputPort("ee_position_m")),
+        ("ft_wrench", sensors.ft.GetOutputPort("wrench")),
+        ("navigation_health", sensors.navigation.GetOutputPort("health")),
+    ):
         builder.Connect(port, supervisor.GetInputPort(name))
     builder.Connect(supervisor.GetOutputPort("position_target"), helicopter.position.GetInputPort("position_target"))
     if scenario.impedance.mode != "yaw_axis":
@@ -217,42 +282,71 @@ def make_mission_diagram(mission: MissionScenario, *, meshcat=None) -> MissionDi
     builder.Connect(supervisor.GetOutputPort("ee_target"), arm.controller.GetInputPort("ee_target"))
     builder.Connect(supervisor.GetOutputPort("grasp"), grasp.GetInputPort("grasp"))
     builder.Connect(supervisor.GetOutputPort("vision_enabled"), sensors.vision.GetInputPort("enabled"))
-    systems = dict(imu=sensors.imu, gps=sensors.gps, ft=sensors.ft, ft_ideal=ft_ideal, joints=sensors.joints,
-                   vision=sensors.vision, navigation=sensors.navigation, tracker=tracker, jam=jam, grasp=grasp,
-                   grasp_point=grasp_point)
-    loggers, log_periods = _add_loggers(builder, am, sensors, tracker, arm, supervisor, ft_ideal, grasp, grasp_point,
-                                        helicopter.rotor)
+    systems = dict(
+        imu=sensors.imu,
+        gps=sensors.gps,
+        ft=sensors.ft,
+        ft_ideal=ft_ideal,
+        joints=sensors.joints,
+        vision=sensors.vision,
+        navigation=sensors.navigation,
+        tracker=tracker,
+        jam=jam,
+        grasp=grasp,
+        grasp_point=grasp_point,
+    )
+    loggers, log_periods = _add_loggers(
+        builder, am, sensors, tracker, arm, supervisor, ft_ideal, grasp, grasp_point, helicopter.rotor
+    )
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
+
         MeshcatVisualizer.AddToBuilder(builder, am.scene_graph, meshcat, MeshcatVisualizerParams(publish_period=0.04))
     diagram = builder.Build()
     diagram.set_name(f"mission_{scenario.airframe.name}_{scenario.coupling}")
-    return MissionDiagram(diagram=diagram, am=am, supervisor=supervisor, helicopter=helicopter, arm=arm,
-                          systems=systems, loggers=loggers, log_periods=log_periods, mission=mission, scenario=scenario)
+    return MissionDiagram(
+        diagram=diagram,
+        am=am,
+        supervisor=supervisor,
+        helicopter=helicopter,
+        arm=arm,
+        systems=systems,
+        loggers=loggers,
+        log_periods=log_periods,
+        flown=mission,
+    )
 
 
-def _add_loggers(builder, am, sensors: _Sensors, tracker, arm, supervisor, ft_ideal, grasp, grasp_point,
-                 rotor) -> dict:
+def _add_loggers(builder, am, sensors: _Sensors, tracker, arm, supervisor, ft_ideal, grasp, grasp_point, rotor) -> dict:
     """Every logged signal: the truth (``*_true`` or the plant's states), the sensors and
     the estimates, the commands."""
     plant = am.plant
     periodic = dict(
-        fuselage_state=plant.get_state_output_port(am.airframe), arm_state=plant.get_state_output_port(am.arm),
-        phase=supervisor.GetOutputPort("phase"), ft_wrench=sensors.ft.GetOutputPort("wrench"),
-        ft_wrench_true=ft_ideal.GetOutputPort("wrench"), grasp_force=grasp.GetOutputPort("grasp_force"),
+        fuselage_state=plant.get_state_output_port(am.airframe),
+        arm_state=plant.get_state_output_port(am.arm),
+        phase=supervisor.GetOutputPort("phase"),
+        ft_wrench=sensors.ft.GetOutputPort("wrench"),
+        ft_wrench_true=ft_ideal.GetOutputPort("wrench"),
+        grasp_force=grasp.GetOutputPort("grasp_force"),
         grasp_command=supervisor.GetOutputPort("grasp"),
-        pole_state=plant.get_state_output_port(am.scene), grasp_point_true=grasp_point.GetOutputPort("p_WT"),
-        ee_target=supervisor.GetOutputPort("ee_target"), ee_position_m_estimated=arm.controller.GetOutputPort(
-            "ee_position_m"), ee_position_error_estimated=arm.controller.GetOutputPort("ee_position_error"),
+        pole_state=plant.get_state_output_port(am.scene),
+        grasp_point_true=grasp_point.GetOutputPort("p_WT"),
+        ee_target=supervisor.GetOutputPort("ee_target"),
+        ee_position_m_estimated=arm.controller.GetOutputPort("ee_position_m"),
+        ee_position_error_estimated=arm.controller.GetOutputPort("ee_position_error"),
         cog_distance_estimated=arm.controller.GetOutputPort("cog_distance"),
-        fuselage_estimated=sensors.fuselage_state(), gyro=sensors.imu.GetOutputPort("body_rates"),
+        fuselage_estimated=sensors.fuselage_state(),
+        gyro=sensors.imu.GetOutputPort("body_rates"),
         estimator_biases=sensors.navigation.GetOutputPort("biases"),
-        p_HT_estimated=tracker.GetOutputPort("p_HT"), target_valid=tracker.GetOutputPort("valid"),
-        p_HF_estimated=tracker.GetOutputPort("p_HF"), fixing_valid=tracker.GetOutputPort("fixing_valid"),
+        p_HT_estimated=tracker.GetOutputPort("p_HT"),
+        target_valid=tracker.GetOutputPort("valid"),
+        p_HF_estimated=tracker.GetOutputPort("p_HF"),
+        fixing_valid=tracker.GetOutputPort("fixing_valid"),
         tracking=sensors.vision.GetOutputPort("tracking"),
         position_target=supervisor.GetOutputPort("position_target"),
         navigation_health=sensors.navigation.GetOutputPort("health"),
-        rotor_saturation=rotor.GetOutputPort("saturation"))
+        rotor_saturation=rotor.GetOutputPort("saturation"),
+    )
     ports = {name: (port, LOG_PERIOD_S) for name, port in periodic.items()}
     ports["arm_torque"] = (arm.torque, LOG_TORQUE_PERIOD_S)
     ports["estimator_covariance"] = (sensors.navigation.GetOutputPort("covariance"), LOG_COVARIANCE_PERIOD_S)

@@ -40,8 +40,9 @@ def _ended(state: SupervisorState, t: float) -> bool:
     return state.phase in ("done", "abort") and t - state.t_phase > AFTER_END_S
 
 
-def simulate_mission(md: MissionDiagram, *, progress=None, meshcat=None,
-                     envelope: Envelope = Envelope(), prepare=None, stop=None) -> MissionRun:
+def simulate_mission(
+    md: MissionDiagram, *, progress=None, meshcat=None, envelope: Envelope = Envelope(), prepare=None, stop=None
+) -> MissionRun:
     """Runs the mission from the start waypoint until done/abort (+2 s) or ``duration_s``.
 
     A run that leaves ``envelope`` stops with a message saying when, in which phase and
@@ -58,18 +59,18 @@ def simulate_mission(md: MissionDiagram, *, progress=None, meshcat=None,
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyContextFromRoot(context)
     plant.SetPositions(plant_context, am.airframe, np.r_[0.0, 0.0, 0.0, md.supervisor.start_position()])
-    md.helicopter.hold_weight(context, md.mission.scenario.gravity_m_s2)
+    md.helicopter.hold_weight(context, md.flown.scenario.gravity_m_s2)
     if prepare is not None:
         prepare(md, context)
     simulator = Simulator(diagram, context)
-    if md.mission.plant_time_step_s == 0.0:
+    if md.flown.plant_time_step_s == 0.0:
         # The 1 kHz sensors (LWR joints, F/T) restart the integrator every millisecond and
         # their noise makes every restart a small discontinuity: a fixed 1 ms RK2 step,
         # aligned with the fastest sensor, beats error control here.
-        ResetIntegratorFromFlags(simulator, "runge_kutta2", md.mission.simulation_step_s())
+        ResetIntegratorFromFlags(simulator, "runge_kutta2", md.flown.simulation_step_s())
     supervisor_context = md.supervisor.GetMyContextFromRoot(context)
     report = {}
-    duration = md.mission.duration_s
+    duration = md.flown.duration_s
 
     next_check = [0.0]
     last_good = [0.0, md.supervisor.state(supervisor_context).phase]
@@ -109,8 +110,10 @@ def simulate_mission(md: MissionDiagram, *, progress=None, meshcat=None,
             marker = non_finite_error(error)
             if marker is None:
                 raise
-            report["divergence"] = (f"t = {last_good[0]:.2f} s, phase {last_good[1]}: a state or force became "
-                                    f"non-finite within {MONITOR_PERIOD_S:g} s of this check (Drake: {marker})")
+            report["divergence"] = (
+                f"t = {last_good[0]:.2f} s, phase {last_good[1]}: a state or force became "
+                f"non-finite within {MONITOR_PERIOD_S:g} s of this check (Drake: {marker})"
+            )
             break
         state = md.supervisor.state(supervisor_context)
         if progress is not None:
@@ -132,9 +135,15 @@ def simulate_mission(md: MissionDiagram, *, progress=None, meshcat=None,
     state = copy.deepcopy(md.supervisor.state(supervisor_context))
     if state.log[-1][2] is None:
         state.log[-1][2] = context.get_time()
-    return MissionRun(logs=logs, supervisor_state=state, completed=state.phase == "done" and "divergence" not in report,
-                      divergence=report.get("divergence"), wall_time_s=wall, sim_time_s=context.get_time(),
-                      interruption=report.get("interruption"))
+    return MissionRun(
+        logs=logs,
+        supervisor_state=state,
+        completed=state.phase == "done" and "divergence" not in report,
+        divergence=report.get("divergence"),
+        wall_time_s=wall,
+        sim_time_s=context.get_time(),
+        interruption=report.get("interruption"),
+    )
 
 
 def _cut_before_non_finite(logs: dict, time_keys: dict) -> None:

@@ -112,47 +112,112 @@ class MissionConfig:
     def validate(self, path: str = "mission") -> None:
         """Raises ConfigError naming the first bad field (under ``path``) and its allowed range."""
         for name in ("start_offset_m", "area_offset_m"):
-            check_finite_vector(f"{path}.{name}", getattr(self, name), 3, bound=MAX_EXCURSION_M,
-                                why="m; half the safe envelope's distance (safety.Envelope)")
+            check_finite_vector(
+                f"{path}.{name}",
+                getattr(self, name),
+                3,
+                bound=MAX_EXCURSION_M,
+                why="m; half the safe envelope's distance (safety.Envelope)",
+            )
         for name in ("standoff_m", "wall_clearance_m"):
             check_positive(f"{path}.{name}", getattr(self, name), allow_zero=True)
-        for name in ("cruise_speed_m_s", "approach_speed_m_s", "reach_speed_m_s", "pull_speed_m_s",
-                     "pull_height_m", "retreat_height_m", "arrive_tolerance_m", "arrive_speed_m_s",
-                     "grasp_tolerance_m", "settle_time_s", "max_interaction_force_N", "phase_timeout_s",
-                     "period_s", "gripper_close_s", "extraction_margin_m", "release_force_N", "release_time_s"):
+        for name in (
+            "cruise_speed_m_s",
+            "approach_speed_m_s",
+            "reach_speed_m_s",
+            "pull_speed_m_s",
+            "pull_height_m",
+            "retreat_height_m",
+            "arrive_tolerance_m",
+            "arrive_speed_m_s",
+            "grasp_tolerance_m",
+            "settle_time_s",
+            "max_interaction_force_N",
+            "phase_timeout_s",
+            "period_s",
+            "gripper_close_s",
+            "extraction_margin_m",
+            "release_force_N",
+            "release_time_s",
+        ):
             check_positive(f"{path}.{name}", getattr(self, name))
         for name in ("fault_hold_s", "safe_distance_m"):
             check_positive(f"{path}.{name}", getattr(self, name))
         check_positive(f"{path}.abort_climb_m", self.abort_climb_m, allow_zero=True)
         for name in ("retreat_height_m", "abort_climb_m"):
-            check_at_most(f"{path}.{name}", getattr(self, name), MAX_EXCURSION_M, allow_zero=True,
-                          why="m; half the safe envelope's distance (safety.Envelope)")
+            check_at_most(
+                f"{path}.{name}",
+                getattr(self, name),
+                MAX_EXCURSION_M,
+                allow_zero=True,
+                why="m; half the safe envelope's distance (safety.Envelope)",
+            )
         for name in ("standoff_m", "pull_height_m"):
-            check_at_most(f"{path}.{name}", getattr(self, name), LWR_REACH_M, allow_zero=True,
-                          why="m; the LWR's reach from shoulder to tcp")
+            check_at_most(
+                f"{path}.{name}",
+                getattr(self, name),
+                LWR_REACH_M,
+                allow_zero=True,
+                why="m; the LWR's reach from shoulder to tcp",
+            )
         for name in ("reach_speed_m_s", "pull_speed_m_s"):
-            check_at_most(f"{path}.{name}", getattr(self, name), LWR_MAX_TCP_SPEED_M_S,
-                          why="m/s; the tcp speed of the LWR's slowest joint at full reach")
+            check_at_most(
+                f"{path}.{name}",
+                getattr(self, name),
+                LWR_MAX_TCP_SPEED_M_S,
+                why="m/s; the tcp speed of the LWR's slowest joint at full reach",
+            )
         for name in ("settle_time_s", "gripper_close_s", "release_time_s", "fault_hold_s"):
-            check_at_most(f"{path}.{name}", getattr(self, name), self.phase_timeout_s,
-                          why="s; phase_timeout_s: its phase would time out first")
-        check_at_most(f"{path}.safe_distance_m", self.safe_distance_m, MAX_EXCURSION_M,
-                      why="m; half the safe envelope's distance (safety.Envelope)")
-        check_at_most(f"{path}.arrive_tolerance_m", self.arrive_tolerance_m, self.safe_distance_m,
-                      why="m; safe_distance_m: an arrival must be safe")
+            check_at_most(
+                f"{path}.{name}",
+                getattr(self, name),
+                self.phase_timeout_s,
+                why="s; phase_timeout_s: its phase would time out first",
+            )
+        check_at_most(
+            f"{path}.safe_distance_m",
+            self.safe_distance_m,
+            MAX_EXCURSION_M,
+            why="m; half the safe envelope's distance (safety.Envelope)",
+        )
+        check_at_most(
+            f"{path}.arrive_tolerance_m",
+            self.arrive_tolerance_m,
+            self.safe_distance_m,
+            why="m; safe_distance_m: an arrival must be safe",
+        )
         for name in ("grasp_tolerance_m", "extraction_margin_m", "wall_clearance_m"):
-            check_at_most(f"{path}.{name}", getattr(self, name), LWR_REACH_M, allow_zero=name == "wall_clearance_m",
-                          why="m; the LWR's reach from shoulder to tcp")
-        check_at_most(f"{path}.max_interaction_force_N", self.max_interaction_force_N,
-                      SENSOR_CLASS_LIMITS["ft"]["force_bias_N"], why="N; the F/T sensor class's range")
-        check_at_most(f"{path}.period_s", self.period_s, self.release_time_s,
-                      why="s; release_time_s, the shortest guard, needs a period")
+            check_at_most(
+                f"{path}.{name}",
+                getattr(self, name),
+                LWR_REACH_M,
+                allow_zero=name == "wall_clearance_m",
+                why="m; the LWR's reach from shoulder to tcp",
+            )
+        check_at_most(
+            f"{path}.max_interaction_force_N",
+            self.max_interaction_force_N,
+            SENSOR_CLASS_LIMITS["ft"]["force_bias_N"],
+            why="N; the F/T sensor class's range",
+        )
+        check_at_most(
+            f"{path}.period_s",
+            self.period_s,
+            self.release_time_s,
+            why="s; release_time_s, the shortest guard, needs a period",
+        )
         if self.stuck_periods * self.period_s > self.phase_timeout_s:
-            fail(f"{path}.stuck_periods", f"{self.stuck_periods} periods of {self.period_s:g} s exceed "
-                 f"phase_timeout_s ({self.phase_timeout_s:g} s): the check would never fire within a phase")
+            fail(
+                f"{path}.stuck_periods",
+                f"{self.stuck_periods} periods of {self.period_s:g} s exceed "
+                f"phase_timeout_s ({self.phase_timeout_s:g} s): the check would never fire within a phase",
+            )
         if self.release_force_N >= self.max_interaction_force_N:
-            fail(f"{path}.release_force_N", f"must be below max_interaction_force_N ({self.max_interaction_force_N:g} "
-                 f"N: the abort force), got {self.release_force_N!r}")
+            fail(
+                f"{path}.release_force_N",
+                f"must be below max_interaction_force_N ({self.max_interaction_force_N:g} "
+                f"N: the abort force), got {self.release_force_N!r}",
+            )
         if isinstance(self.stuck_periods, bool) or not isinstance(self.stuck_periods, int) or self.stuck_periods < 0:
             fail(f"{path}.stuck_periods", f"must be an integer >= 0, got {self.stuck_periods!r}")
 
@@ -188,14 +253,20 @@ class MissionScenario:
         if self.scenario.coupling == "none":
             fail("scenario.coupling", "the mission needs the impedance controller (a coupling mode)")
         if self.scenario.impedance.target_frame != "base":
-            fail("scenario.impedance.target_frame", "the mission's arm reaches relative to the helicopter "
-                 "(vision): it must be \"base\"")
+            fail(
+                "scenario.impedance.target_frame",
+                'the mission\'s arm reaches relative to the helicopter (vision): it must be "base"',
+            )
         self.sensors.validate("sensors")
         self.mission.validate("mission")
         limit = self.scenario.speed_limit_m_s()
         for name in ("cruise_speed_m_s", "approach_speed_m_s", "arrive_speed_m_s"):
-            check_at_most(f"mission.{name}", getattr(self.mission, name), limit,
-                          why="m/s; the airframe's speed limit, the hover models' airspeed (Scenario.speed_limit_m_s)")
+            check_at_most(
+                f"mission.{name}",
+                getattr(self.mission, name),
+                limit,
+                why="m/s; the airframe's speed limit, the hover models' airspeed (Scenario.speed_limit_m_s)",
+            )
         self._validate_rates()
         self._validate_gains_against_rates()
         self.estimator.validate("estimator")
@@ -225,9 +296,11 @@ class MissionScenario:
     # The helicopter's gains by the loop that runs them (closed_loop.add_helicopter): the
     # lift and attitude target at position_hz, the hub torques at attitude_hz, the yaw
     # torque at yaw_hz; (field, order): a gain of order n (1/s^n) enters as k^(1/n).
-    _GAINS_BY_RATE = {"position_hz": (("k_p_1_s2", 2), ("k_v_1_s", 1)),
-                      "attitude_hz": (("k_q_1_s", 1), ("k_u_1_s", 1)),
-                      "yaw_hz": (("k_yaw_1_s", 1), ("k_yaw_rate_1_s", 1))}
+    _GAINS_BY_RATE = {
+        "position_hz": (("k_p_1_s2", 2), ("k_v_1_s", 1)),
+        "attitude_hz": (("k_q_1_s", 1), ("k_u_1_s", 1)),
+        "yaw_hz": (("k_yaw_1_s", 1), ("k_yaw_rate_1_s", 1)),
+    }
 
     def _validate_gains_against_rates(self) -> None:
         # A loop sampled every T with gain k has the discrete pole 1 − kT: at kT >= 1 it
@@ -238,9 +311,12 @@ class MissionScenario:
             for name, order in gains:
                 gain = getattr(control, name)
                 if gain ** (1.0 / order) * period >= 1.0:
-                    limit, unit = period ** -order, "1/s" if order == 1 else f"1/s^{order}"
-                    fail(f"scenario.helicopter_control.{name}", f"must be below {limit:g} {unit}: the loop "
-                         f"sampled at controller_rates.{rate_name} = {1.0 / period:g} Hz needs k·T < 1, got {gain!r}")
+                    limit, unit = period**-order, "1/s" if order == 1 else f"1/s^{order}"
+                    fail(
+                        f"scenario.helicopter_control.{name}",
+                        f"must be below {limit:g} {unit}: the loop "
+                        f"sampled at controller_rates.{rate_name} = {1.0 / period:g} Hz needs k·T < 1, got {gain!r}",
+                    )
 
     def _validate_time_step(self) -> None:
         step = self.plant_time_step_s
@@ -249,23 +325,36 @@ class MissionScenario:
             return
         steps_per_sample = 1.0 / (self.sensors.joints.rate_hz * step)
         if abs(steps_per_sample - round(steps_per_sample)) > 1e-9 or round(steps_per_sample) < 1:
-            fail("plant_time_step_s", f"the joint sensors' period 1/{self.sensors.joints.rate_hz:g} Hz must be a "
-                 f"whole number of plant steps, got a step of {step:g} s")
+            fail(
+                "plant_time_step_s",
+                f"the joint sensors' period 1/{self.sensors.joints.rate_hz:g} Hz must be a "
+                f"whole number of plant steps, got a step of {step:g} s",
+            )
         if self.scenario.rotor.model == "flapping":
             fail("plant_time_step_s", "the flapping rotor needs the continuous plant: set it to 0")
         scene = self.scenario.scene
         # The jam and the grasp are springs on the 1.06 kg pole: the discrete plant integrates
         # them without overshoot while k Δt²/m and c Δt/m stay below 1.
-        for name, power in (("jam_stiffness_N_m", 2), ("grasp_stiffness_N_m", 2), ("jam_damping_N_s_m", 1),
-                            ("grasp_damping_N_s_m", 1)):
+        for name, power in (
+            ("jam_stiffness_N_m", 2),
+            ("grasp_stiffness_N_m", 2),
+            ("jam_damping_N_s_m", 1),
+            ("grasp_damping_N_s_m", 1),
+        ):
             value = getattr(scene, name)
-            if value * step ** power / POLE_MASS_KG >= 1.0:
-                fail(f"scenario.scene.{name}", f"must be below {POLE_MASS_KG / step ** power:g} for the {step:g} s "
-                     f"plant step (the {POLE_MASS_KG:g} kg pole on it: k Δt²/m, c Δt/m < 1), got {value!r}")
+            if value * step**power / POLE_MASS_KG >= 1.0:
+                fail(
+                    f"scenario.scene.{name}",
+                    f"must be below {POLE_MASS_KG / step**power:g} for the {step:g} s "
+                    f"plant step (the {POLE_MASS_KG:g} kg pole on it: k Δt²/m, c Δt/m < 1), got {value!r}",
+                )
         slip = self.scenario.scene.slip_rate_1_s * step
         if slip >= 1.0:
-            fail("plant_time_step_s", f"the pole's slip (scene.slip_rate_1_s · step = {slip:.3g}) must stay below 1 "
-                 "for the discrete jam to settle without overshoot; shorten the step")
+            fail(
+                "plant_time_step_s",
+                f"the pole's slip (scene.slip_rate_1_s · step = {slip:.3g}) must stay below 1 "
+                "for the discrete jam to settle without overshoot; shorten the step",
+            )
 
 
 def _mission_sensors() -> SensorsConfig:

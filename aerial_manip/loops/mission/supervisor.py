@@ -56,11 +56,11 @@ _UP_W = np.array([0.0, 0.0, 1.0])
 STUCK_TOLERANCE = 1e-9
 
 
-
 def hover_point_W(grasp_point_W, p_H_tcp, standoff_m: float) -> np.ndarray:
     """The helicopter's position (W, m) that puts the ready tcp (``p_H_tcp``, in H) ``standoff_m``
     above ``grasp_point_W`` in a level hover at yaw 0: the close hover's goal."""
     return np.asarray(grasp_point_W, float) - np.asarray(p_H_tcp, float) + np.array([0.0, 0.0, standoff_m])
+
 
 @dataclass
 class SupervisorState:
@@ -235,8 +235,16 @@ class MissionSupervisor(LeafSystem):
         - phase
     """
 
-    def __init__(self, config: MissionConfig, *, hover_point_W, ready_tcp_H: RigidTransform, X_Hm: RigidTransform,
-                 insertion_depth_m: float, yaw: float = 0.0):
+    def __init__(
+        self,
+        config: MissionConfig,
+        *,
+        hover_point_W,
+        ready_tcp_H: RigidTransform,
+        X_Hm: RigidTransform,
+        insertion_depth_m: float,
+        yaw: float = 0.0,
+    ):
         super().__init__()
         self._c = config
         self._hover_point = np.asarray(hover_point_W, float)
@@ -246,8 +254,18 @@ class MissionSupervisor(LeafSystem):
         self._ready_m = ee_target_vector(X_m_tcp.translation(), rpy_from_rotation(X_m_tcp.rotation().matrix()))
         self._depth = insertion_depth_m
         self._yaw = yaw
-        ports = dict(fuselage_state=FUSELAGE_STATE_SIZE, p_HT=3, v_HT=3, target_valid=1, p_HF=3, v_HF=3,
-                     fixing_valid=1, ee_position_m=3, ft_wrench=6, navigation_health=3)
+        ports = dict(
+            fuselage_state=FUSELAGE_STATE_SIZE,
+            p_HT=3,
+            v_HT=3,
+            target_valid=1,
+            p_HF=3,
+            v_HF=3,
+            fixing_valid=1,
+            ee_position_m=3,
+            ft_wrench=6,
+            navigation_health=3,
+        )
         self._in = {name: self.DeclareVectorInputPort(name, size) for name, size in ports.items()}
         initial = SupervisorState(heli_target=self.start_position())
         self._state_index = self.DeclareAbstractState(AbstractValue.Make(initial))
@@ -255,18 +273,31 @@ class MissionSupervisor(LeafSystem):
         # Outputs depend on the state (the reaching target also on the tracker and the
         # attitude): no algebraic loops through the controllers it commands.
         state = {self.all_state_ticket()}
-        self.DeclareVectorOutputPort("position_target", 3, lambda c, o: o.SetFromVector(self.state(c).heli_target),
-                                     prerequisites_of_calc=state)
-        self.DeclareVectorOutputPort("yaw_target", 1, lambda c, o: o.SetFromVector([self._yaw]),
-                                     prerequisites_of_calc={self.nothing_ticket()})
-        self.DeclareVectorOutputPort("ee_target", EE_TARGET_SIZE, self._calc_ee_target, prerequisites_of_calc=state | {
-            self._in[name].ticket() for name in ("fuselage_state", "p_HT", "v_HT", "p_HF", "v_HF")})
-        self.DeclareVectorOutputPort("grasp", 1, lambda c, o: o.SetFromVector([self.state(c).grasp]),
-                                     prerequisites_of_calc=state)
-        self.DeclareVectorOutputPort("vision_enabled", 1, lambda c, o: o.SetFromVector([self.state(c).vision]),
-                                     prerequisites_of_calc=state)
-        self.DeclareVectorOutputPort("phase", 1, lambda c, o: o.SetFromVector(
-            [float(PHASES.index(self.state(c).phase))]), prerequisites_of_calc=state)
+        self.DeclareVectorOutputPort(
+            "position_target", 3, lambda c, o: o.SetFromVector(self.state(c).heli_target), prerequisites_of_calc=state
+        )
+        self.DeclareVectorOutputPort(
+            "yaw_target", 1, lambda c, o: o.SetFromVector([self._yaw]), prerequisites_of_calc={self.nothing_ticket()}
+        )
+        self.DeclareVectorOutputPort(
+            "ee_target",
+            EE_TARGET_SIZE,
+            self._calc_ee_target,
+            prerequisites_of_calc=state
+            | {self._in[name].ticket() for name in ("fuselage_state", "p_HT", "v_HT", "p_HF", "v_HF")},
+        )
+        self.DeclareVectorOutputPort(
+            "grasp", 1, lambda c, o: o.SetFromVector([self.state(c).grasp]), prerequisites_of_calc=state
+        )
+        self.DeclareVectorOutputPort(
+            "vision_enabled", 1, lambda c, o: o.SetFromVector([self.state(c).vision]), prerequisites_of_calc=state
+        )
+        self.DeclareVectorOutputPort(
+            "phase",
+            1,
+            lambda c, o: o.SetFromVector([float(PHASES.index(self.state(c).phase))]),
+            prerequisites_of_calc=state,
+        )
 
     def start_position(self) -> np.ndarray:
         """Where the flight starts (W, m)."""
@@ -298,13 +329,19 @@ class MissionSupervisor(LeafSystem):
         s = self.state(context)
         x = self._in["fuselage_state"].Eval(context)
         if s.phase == "grasp" and s.reach_offset_W is not None and s.grasp < 1.0:
-            output.SetFromVector(self._relative_target_m(x, self._in["p_HT"].Eval(context),
-                                                         self._in["v_HT"].Eval(context), s.reach_offset_W))
+            output.SetFromVector(
+                self._relative_target_m(
+                    x, self._in["p_HT"].Eval(context), self._in["v_HT"].Eval(context), s.reach_offset_W
+                )
+            )
         elif s.phase == "pull" and s.pull_offset_W is not None:
             pulling = s.pull_travel_m < self._c.pull_height_m and s.hold_fault is None
             rate = _UP_W * (self._c.pull_speed_m_s if pulling else 0.0)
-            output.SetFromVector(self._relative_target_m(x, self._in["p_HF"].Eval(context),
-                                                         self._in["v_HF"].Eval(context), self._pull_offset_W(s), rate))
+            output.SetFromVector(
+                self._relative_target_m(
+                    x, self._in["p_HF"].Eval(context), self._in["v_HF"].Eval(context), self._pull_offset_W(s), rate
+                )
+            )
         elif s.ee_target_m is not None and s.phase not in ("abort",):
             output.SetFromVector(s.ee_target_m)
         else:
@@ -317,15 +354,23 @@ class MissionSupervisor(LeafSystem):
         force_m = self._in["ft_wrench"].Eval(context)[3:]
         if s.phase in ("navigate", "tracking_on", "approach", "hover_close"):
             s.ft_baseline = force_m.copy()
-        return _Measured(time=context.get_time(), fuselage_state=self._in["fuselage_state"].Eval(context).copy(),
-                         p_HT=self._in["p_HT"].Eval(context).copy(), v_HT=self._in["v_HT"].Eval(context).copy(),
-                         tracking=self._in["target_valid"].Eval(context)[0] > 0.5,
-                         p_HF=self._in["p_HF"].Eval(context).copy(),
-                         fixing_tracking=self._in["fixing_valid"].Eval(context)[0] > 0.5,
-                         p_mE=self._in["ee_position_m"].Eval(context).copy(),
-                         interaction_N=float(np.linalg.norm(force_m - s.ft_baseline)), ft_force=force_m.copy(),
-                         navigation_health=(self._in["navigation_health"].Eval(context).copy()
-                                            if self._in["navigation_health"].HasValue(context) else np.zeros(3)))
+        return _Measured(
+            time=context.get_time(),
+            fuselage_state=self._in["fuselage_state"].Eval(context).copy(),
+            p_HT=self._in["p_HT"].Eval(context).copy(),
+            v_HT=self._in["v_HT"].Eval(context).copy(),
+            tracking=self._in["target_valid"].Eval(context)[0] > 0.5,
+            p_HF=self._in["p_HF"].Eval(context).copy(),
+            fixing_tracking=self._in["fixing_valid"].Eval(context)[0] > 0.5,
+            p_mE=self._in["ee_position_m"].Eval(context).copy(),
+            interaction_N=float(np.linalg.norm(force_m - s.ft_baseline)),
+            ft_force=force_m.copy(),
+            navigation_health=(
+                self._in["navigation_health"].Eval(context).copy()
+                if self._in["navigation_health"].HasValue(context)
+                else np.zeros(3)
+            ),
+        )
 
     def _update(self, context, state):
         s = copy.deepcopy(self.state(context))
@@ -341,8 +386,7 @@ class MissionSupervisor(LeafSystem):
     @staticmethod
     def _go(s: SupervisorState, t: float, phase: str, reason: str | None = None, fault: str | None = None) -> None:
         if phase == "abort":
-            s.responses.append(dict(t=float(t), phase=s.phase, fault=fault or "guard", response="abort",
-                                    reason=reason))
+            s.responses.append(dict(t=float(t), phase=s.phase, fault=fault or "guard", response="abort", reason=reason))
             s.hold_fault = s.hold_since = None
         s.log[-1][2] = t
         s.log.append([phase, t, None])
@@ -356,10 +400,14 @@ class MissionSupervisor(LeafSystem):
         # Any component unchanged: a frozen or dropped-out sensor repeats all, a saturated one
         # its clipped axis. Within STUCK_TOLERANCE: the tcp from frozen joints still moves by
         # rounding (1e-16 m); live sensor noise is 1e-4 m, 0.3 N.
-        s.ft_unchanged = s.ft_unchanged + 1 if s.last_ft is not None and np.any(
-            np.abs(force - s.last_ft) <= STUCK_TOLERANCE) else 0
-        s.tcp_unchanged = s.tcp_unchanged + 1 if s.last_tcp is not None and np.any(
-            np.abs(m.p_mE - s.last_tcp) <= STUCK_TOLERANCE) else 0
+        s.ft_unchanged = (
+            s.ft_unchanged + 1 if s.last_ft is not None and np.any(np.abs(force - s.last_ft) <= STUCK_TOLERANCE) else 0
+        )
+        s.tcp_unchanged = (
+            s.tcp_unchanged + 1
+            if s.last_tcp is not None and np.any(np.abs(m.p_mE - s.last_tcp) <= STUCK_TOLERANCE)
+            else 0
+        )
         s.last_ft, s.last_tcp = force.copy(), m.p_mE.copy()
 
     def faults_seen(self, s: SupervisorState, m: _Measured) -> list[str]:
@@ -370,7 +418,8 @@ class MissionSupervisor(LeafSystem):
         if bad:
             seen.append("navigation: " + ", ".join(bad))
         if (s.phase in ("approach", "hover_close", "grasp") and not m.tracking) or (
-                s.phase == "pull" and not m.fixing_tracking):
+            s.phase == "pull" and not m.fixing_tracking
+        ):
             seen.append("vision: " + ("fixing" if s.phase == "pull" else "target") + " not tracked")
         if n and s.ft_unchanged >= n:
             seen.append("ft: force measurement stuck")
@@ -418,8 +467,13 @@ class MissionSupervisor(LeafSystem):
         if m.time - s.t_phase > c.phase_timeout_s:
             self._go(s, m.time, "abort", f"{phase}: timeout after {c.phase_timeout_s:.0f} s")
         elif phase in ("grasp", "pull") and m.interaction_N > c.max_interaction_force_N:
-            self._go(s, m.time, "abort", f"{phase}: interaction force {m.interaction_N:.0f} N > "
-                                         f"{c.max_interaction_force_N:.0f} N", fault="interaction_force")
+            self._go(
+                s,
+                m.time,
+                "abort",
+                f"{phase}: interaction force {m.interaction_N:.0f} N > {c.max_interaction_force_N:.0f} N",
+                fault="interaction_force",
+            )
 
     def _phase_navigate(self, s: SupervisorState, m: _Measured) -> None:
         c = self._c

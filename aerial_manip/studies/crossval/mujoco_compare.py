@@ -63,8 +63,9 @@ def _set_integrator(simulator, name: str, max_step_s: float, accuracy: float) ->
         integrator.set_target_accuracy(accuracy)
 
 
-def mass_matrix_agreement(scenario: Scenario | None = None, *, samples: int = 5, seed: int = 0,
-                          mj: MujocoAerialManipulator | None = None) -> dict:
+def mass_matrix_agreement(
+    scenario: Scenario | None = None, *, samples: int = 5, seed: int = 0, mj: MujocoAerialManipulator | None = None
+) -> dict:
     """Largest relative differences of M(q), the bias and the forward dynamics at random states.
 
     Each is max |Drake − MuJoCo| / max |Drake| over ``samples`` states: random fuselage
@@ -88,8 +89,8 @@ def mass_matrix_agreement(scenario: Scenario | None = None, *, samples: int = 5,
         q = plant.GetPositions(context).copy()
         for joint in mj.am.arm_joints:
             q[joint.position_start()] = rng.uniform(-1.5, 1.5)
-        q[start:start + 3] = rng.uniform(-0.8, 0.8, 3)
-        q[start + 3:start + 6] = rng.uniform(-2.0, 2.0, 3)
+        q[start : start + 3] = rng.uniform(-0.8, 0.8, 3)
+        q[start + 3 : start + 6] = rng.uniform(-2.0, 2.0, 3)
         v = rng.normal(0.0, 1.0, nv)
         u = rng.uniform(-1.5, 1.5, effort.size) * effort
         plant.SetPositions(context, q)
@@ -105,13 +106,21 @@ def mass_matrix_agreement(scenario: Scenario | None = None, *, samples: int = 5,
         vdot = plant.EvalTimeDerivatives(context).get_generalized_velocity().CopyToVector()
         # MuJoCo's qacc is d/dt of qvel = T v, and Ṫ v = 0 (see velocity_map).
         vdot_mj = np.linalg.solve(T, data.qacc)
-        for key, a, b in (("mass_matrix", M, T.T @ M_mj @ T), ("bias", bias, T.T @ data.qfrc_bias),
-                          ("acceleration", vdot, vdot_mj)):
+        for key, a, b in (
+            ("mass_matrix", M, T.T @ M_mj @ T),
+            ("bias", bias, T.T @ data.qfrc_bias),
+            ("acceleration", vdot, vdot_mj),
+        ):
             worst[key] = max(worst[key], float(np.max(np.abs(a - b)) / np.max(np.abs(a))))
     total = float(plant.CalcTotalMass(context))
-    return dict(samples=float(samples), mass_matrix_rel=worst["mass_matrix"], bias_rel=worst["bias"],
-                acceleration_rel=worst["acceleration"], total_mass_kg=total,
-                total_mass_diff_kg=abs(total - float(np.sum(model.body_mass))))
+    return dict(
+        samples=float(samples),
+        mass_matrix_rel=worst["mass_matrix"],
+        bias_rel=worst["bias"],
+        acceleration_rel=worst["acceleration"],
+        total_mass_kg=total,
+        total_mass_diff_kg=abs(total - float(np.sum(model.body_mass))),
+    )
 
 
 # Where the open-loop arm starts, rad: mildly bent, near its hanging rest. From the
@@ -132,8 +141,16 @@ class OpenLoopProfile:
     torques), 0.2–1.2 Hz.
     """
 
-    def __init__(self, am, q_start, *, arm_acceleration_rad_s2: float = 2.0, force_N: float = 40.0,
-                 torque_N_m: float = 15.0, seed: int = 1):
+    def __init__(
+        self,
+        am,
+        q_start,
+        *,
+        arm_acceleration_rad_s2: float = 2.0,
+        force_N: float = 40.0,
+        torque_N_m: float = 15.0,
+        seed: int = 1,
+    ):
         rng = np.random.default_rng(seed)
         plant = am.plant
         context = plant.CreateDefaultContext()
@@ -157,8 +174,9 @@ class OpenLoopProfile:
         return wrench
 
 
-def _drake_open_loop(mj: MujocoAerialManipulator, profile, q0, v0, steps: int, dt: float, integrator: str,
-                     accuracy: float):
+def _drake_open_loop(
+    mj: MujocoAerialManipulator, profile, q0, v0, steps: int, dt: float, integrator: str, accuracy: float
+):
     """(positions at every sample, wall time s, steps taken) of the Drake plant driven by
     ``profile``, the input held over each sample period ``dt``."""
     am, model = mj.am, mj.model
@@ -193,8 +211,7 @@ def _drake_open_loop(mj: MujocoAerialManipulator, profile, q0, v0, steps: int, d
     return q, time.perf_counter() - start, simulator.get_integrator().get_num_steps_taken()
 
 
-def _mujoco_open_loop(mujoco, mj: MujocoAerialManipulator, profile, q0, v0, steps: int, dt: float,
-                      substeps: int):
+def _mujoco_open_loop(mujoco, mj: MujocoAerialManipulator, profile, q0, v0, steps: int, dt: float, substeps: int):
     """(Drake-ordered positions at every sample, wall time s) of the MuJoCo model driven
     by ``profile``; ``xfrc_applied`` is [force; torque] in W at the body's CoM."""
     model, smap = mj.model, mj.state_map
@@ -214,9 +231,17 @@ def _mujoco_open_loop(mujoco, mj: MujocoAerialManipulator, profile, q0, v0, step
     return q, time.perf_counter() - start
 
 
-def compare_open_loop(scenario: Scenario | None = None, duration_s: float = 5.0, dt: float = 1e-3, *,
-                      mujoco_substeps: int = 10, drake_integrator: str = "runge_kutta5",
-                      drake_accuracy: float = 1e-12, q_arm0=None, profile_kwargs=None) -> dict:
+def compare_open_loop(
+    scenario: Scenario | None = None,
+    duration_s: float = 5.0,
+    dt: float = 1e-3,
+    *,
+    mujoco_substeps: int = 10,
+    drake_integrator: str = "runge_kutta5",
+    drake_accuracy: float = 1e-12,
+    q_arm0=None,
+    profile_kwargs=None,
+) -> dict:
     """Drives Drake and MuJoCo with one ``OpenLoopProfile`` held for ``dt`` s at a time.
 
     MuJoCo: RK4 at ``dt / mujoco_substeps``, the input set before each ``dt``. Drake: the
@@ -243,8 +268,9 @@ def compare_open_loop(scenario: Scenario | None = None, duration_s: float = 5.0,
     v0 = np.zeros(plant.num_velocities())
     profile = OpenLoopProfile(am, q0, **(profile_kwargs or {}))
 
-    q_drake, drake_wall, drake_steps = _drake_open_loop(mj, profile, q0, v0, steps, dt, drake_integrator,
-                                                        drake_accuracy)
+    q_drake, drake_wall, drake_steps = _drake_open_loop(
+        mj, profile, q0, v0, steps, dt, drake_integrator, drake_accuracy
+    )
     q_mujoco, mujoco_wall = _mujoco_open_loop(mujoco, mj, profile, q0, v0, steps, dt, mujoco_substeps)
     f = am.floating_joint.position_start()
     rpy, p = slice(f, f + 3), slice(f + 3, f + 6)
@@ -254,8 +280,11 @@ def compare_open_loop(scenario: Scenario | None = None, duration_s: float = 5.0,
     R_drake = [rotation_WH(q[rpy]) for q in q_drake]
     R_mujoco = [rotation_WH(q[rpy]) for q in q_mujoco]
     return dict(
-        duration_s=float(duration_s), dt_s=float(dt), mujoco_step_s=float(model.opt.timestep),
-        drake_accuracy=float(drake_accuracy), drake_steps=float(drake_steps),
+        duration_s=float(duration_s),
+        dt_s=float(dt),
+        mujoco_step_s=float(model.opt.timestep),
+        drake_accuracy=float(drake_accuracy),
+        drake_steps=float(drake_steps),
         arm_q_max_dev_rad=float(np.max(np.abs(q_drake[:, arm] - q_mujoco[:, arm]))),
         fuselage_position_max_dev_m=float(np.max(np.linalg.norm(q_drake[:, p] - q_mujoco[:, p], axis=1))),
         fuselage_rotation_max_dev_rad=max(_rotation_angle(a, b) for a, b in zip(R_drake, R_mujoco)),
@@ -263,7 +292,9 @@ def compare_open_loop(scenario: Scenario | None = None, duration_s: float = 5.0,
         fuselage_displacement_m=float(np.max(np.linalg.norm(q_drake[:, p] - q0[p], axis=1))),
         fuselage_rotation_range_rad=max(_rotation_angle(R_drake[0], R) for R in R_drake),
         arm_limit_margin_rad=float(np.min(np.minimum(q_drake[:, arm] - lower, upper - q_drake[:, arm]))),
-        drake_wall_s=float(drake_wall), mujoco_wall_s=float(mujoco_wall))
+        drake_wall_s=float(drake_wall),
+        mujoco_wall_s=float(mujoco_wall),
+    )
 
 
 class HoverLaw:
@@ -285,8 +316,26 @@ class HoverLaw:
     ``arm_hold`` gains and the hover's gravity torques as a constant feed-forward.
     """
 
-    def __init__(self, *, mass_kg, gravity_m_s2, J_H, torque_ff_H, p_d_W, yaw_d, k_p, k_v, K_q, K_u,
-                 q_d, K_arm, D_arm, tau_ff_arm, helicopter_period_s=0.01, arm_period_s=0.001):
+    def __init__(
+        self,
+        *,
+        mass_kg,
+        gravity_m_s2,
+        J_H,
+        torque_ff_H,
+        p_d_W,
+        yaw_d,
+        k_p,
+        k_v,
+        K_q,
+        K_u,
+        q_d,
+        K_arm,
+        D_arm,
+        tau_ff_arm,
+        helicopter_period_s=0.01,
+        arm_period_s=0.001,
+    ):
         self.mass_kg, self.gravity_m_s2 = float(mass_kg), float(gravity_m_s2)
         self.J_H, self.torque_ff_H = np.asarray(J_H, float), np.asarray(torque_ff_H, float)
         self.p_d_W, self.yaw_d = np.asarray(p_d_W, float), float(yaw_d)
@@ -311,15 +360,21 @@ class HoverLaw:
         w = am.floating_joint.velocity_start()
         gains = scenario.helicopter_control
         return HoverLaw(
-            mass_kg=plant.CalcTotalMass(context), gravity_m_s2=scenario.gravity_m_s2,
+            mass_kg=plant.CalcTotalMass(context),
+            gravity_m_s2=scenario.gravity_m_s2,
             J_H=am.fuselage.default_spatial_inertia().CalcRotationalInertia().CopyToFullMatrix3(),
-            torque_ff_H=-tau_g[w:w + 3], p_d_W=p_d_W, yaw_d=yaw_d,
-            k_p=gains.k_p_1_s2, k_v=gains.k_v_1_s,
+            torque_ff_H=-tau_g[w : w + 3],
+            p_d_W=p_d_W,
+            yaw_d=yaw_d,
+            k_p=gains.k_p_1_s2,
+            k_v=gains.k_v_1_s,
             K_q=[gains.k_q_1_s, gains.k_q_1_s, gains.k_yaw_1_s],
             K_u=[gains.k_u_1_s, gains.k_u_1_s, gains.k_yaw_rate_1_s],
-            q_d=q_d, K_arm=scenario.arm_hold.stiffness_N_m_rad,
+            q_d=q_d,
+            K_arm=scenario.arm_hold.stiffness_N_m_rad,
             D_arm=scenario.arm_hold.damping_N_m_s_rad,
-            tau_ff_arm=-tau_g[[joint.velocity_start() for joint in am.arm_joints]])
+            tau_ff_arm=-tau_g[[joint.velocity_start() for joint in am.arm_joints]],
+        )
 
     def helicopter(self, p_WH, R_WH, v_WH_W, w_WH_W) -> np.ndarray:
         """Fuselage wrench [torque about Ho (3), N m; force (3), N], both in W."""
@@ -355,8 +410,8 @@ def _hover_initial_state(am):
     plant = am.plant
     q = plant.GetPositions(plant.CreateDefaultContext()).copy()
     start = am.floating_joint.position_start()
-    q[start:start + 3] = HOVER_RPY0
-    q[start + 3:start + 6] = HOVER_P0_W
+    q[start : start + 3] = HOVER_RPY0
+    q[start + 3 : start + 6] = HOVER_P0_W
     for joint, dq in zip(am.arm_joints, HOVER_DQ_ARM0):
         q[joint.position_start()] += dq
     return q, np.zeros(plant.num_velocities())
@@ -370,8 +425,16 @@ def _contiguous(indices):
     return slice(indices[0], indices[0] + len(indices))
 
 
-def _mujoco_hover(mj: MujocoAerialManipulator, law: HoverLaw, q0, v0, duration_s: float,
-                  physics_step_s: float, integrator: str, record: bool = False):
+def _mujoco_hover(
+    mj: MujocoAerialManipulator,
+    law: HoverLaw,
+    q0,
+    v0,
+    duration_s: float,
+    physics_step_s: float,
+    integrator: str,
+    record: bool = False,
+):
     """Runs the law on MuJoCo: (wall s, Drake q at the helicopter samples and at the end
     if ``record``, else at the end only (rows))."""
     mujoco = _mujoco()
@@ -459,8 +522,7 @@ class HoverLawSystem(LeafSystem):
         h = plant_time_step_s
         self.DeclareInitializationDiscreteUpdateEvent(self._update_both)
         helicopter_offset_s = law.helicopter_period_s - h / 2 if h > 0 else 0.0
-        self.DeclarePeriodicDiscreteUpdateEvent(law.helicopter_period_s, helicopter_offset_s,
-                                                self._update_helicopter)
+        self.DeclarePeriodicDiscreteUpdateEvent(law.helicopter_period_s, helicopter_offset_s, self._update_helicopter)
         self.DeclarePeriodicDiscreteUpdateEvent(law.arm_period_s, h / 2, self._update_arm)
 
     def _update_both(self, context, discrete_state):
@@ -471,14 +533,12 @@ class HoverLawSystem(LeafSystem):
         x = self._state_port.Eval(context)
         # The RPY floating joint's v is [w_WH_W, v_WHo_W], so its generalized force is
         # the [torque about Ho; force] in W.
-        self._tau[self._wrench] = self._law.helicopter(x[self._p], rotation_WH(x[self._rpy]), x[self._v],
-                                                       x[self._w])
+        self._tau[self._wrench] = self._law.helicopter(x[self._p], rotation_WH(x[self._rpy]), x[self._v], x[self._w])
         discrete_state.get_mutable_vector(self._force_index).SetFromVector(self._tau)
 
     def _update_arm(self, context, discrete_state):
         x = self._state_port.Eval(context)
-        discrete_state.get_mutable_vector(self._arm_index).SetFromVector(
-            self._law.arm(x[self._arm_q], x[self._arm_v]))
+        discrete_state.get_mutable_vector(self._arm_index).SetFromVector(self._law.arm(x[self._arm_q], x[self._arm_v]))
 
 
 def _drake_hover_diagram(scenario: Scenario, law: HoverLaw, time_step_s: float):
@@ -488,8 +548,7 @@ def _drake_hover_diagram(scenario: Scenario, law: HoverLaw, time_step_s: float):
     plant = builder.AddNamedSystem("plant", am.plant)
     controller = builder.AddNamedSystem("hover_law", HoverLawSystem(law, am, time_step_s))
     builder.Connect(plant.get_state_output_port(), controller.GetInputPort("plant_state"))
-    builder.Connect(controller.GetOutputPort("generalized_force"),
-                    plant.get_applied_generalized_force_input_port())
+    builder.Connect(controller.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port())
     builder.Connect(controller.GetOutputPort("arm_torque"), plant.get_actuation_input_port())
     diagram = builder.Build()
     diagram.set_name("crossval_hover")
@@ -502,8 +561,7 @@ def _drake_hover_diagram(scenario: Scenario, law: HoverLaw, time_step_s: float):
 DRAKE_HOVER_CONFIGS = {
     "rk3_1e-4": dict(time_step_s=0.0, integrator="runge_kutta3", accuracy=1e-4, max_step_s=1e-3),
     "rk2_1ms": dict(time_step_s=0.0, integrator="runge_kutta2", accuracy=0.0, max_step_s=1e-3),
-    "semi_explicit_euler_1ms": dict(time_step_s=0.0, integrator="semi_explicit_euler", accuracy=0.0,
-                                    max_step_s=1e-3),
+    "semi_explicit_euler_1ms": dict(time_step_s=0.0, integrator="semi_explicit_euler", accuracy=0.0, max_step_s=1e-3),
     "discrete_1ms": dict(time_step_s=1e-3, integrator=None, accuracy=0.0, max_step_s=1e-3),
 }
 # MuJoCo: physics step (s; divides the arm period) and integrator.
@@ -560,15 +618,24 @@ def _difference(am, q_a, q_b) -> dict:
     arm = [j.position_start() for j in am.arm_joints]
     q_a, q_b = np.atleast_2d(q_a), np.atleast_2d(q_b)
     p = slice(f + 3, f + 6)
-    return dict(position_m=float(np.max(np.linalg.norm(q_a[:, p] - q_b[:, p], axis=1))),
-                rotation_rad=max(_rotation_angle(rotation_WH(a[f:f + 3]), rotation_WH(b[f:f + 3]))
-                                 for a, b in zip(q_a, q_b)),
-                arm_rad=float(np.max(np.abs(q_a[:, arm] - q_b[:, arm]))))
+    return dict(
+        position_m=float(np.max(np.linalg.norm(q_a[:, p] - q_b[:, p], axis=1))),
+        rotation_rad=max(
+            _rotation_angle(rotation_WH(a[f : f + 3]), rotation_WH(b[f : f + 3])) for a, b in zip(q_a, q_b)
+        ),
+        arm_rad=float(np.max(np.abs(q_a[:, arm] - q_b[:, arm]))),
+    )
 
 
-def compare_closed_loop_hover(scenario: Scenario | None = None, duration_s: float = 10.0, *,
-                              repeats: int = 3, drake_configs=None, mujoco_configs=None,
-                              tolerance: float = 1e-6) -> dict:
+def compare_closed_loop_hover(
+    scenario: Scenario | None = None,
+    duration_s: float = 10.0,
+    *,
+    repeats: int = 3,
+    drake_configs=None,
+    mujoco_configs=None,
+    tolerance: float = 1e-6,
+) -> dict:
     """One ``HoverLaw`` (helicopter 100 Hz, arm 1 kHz) closing the loop on Drake and on MuJoCo.
 
     The run starts off the hover point (``HOVER_P0_W``, ``HOVER_RPY0``, arm q0 +
@@ -591,22 +658,30 @@ def compare_closed_loop_hover(scenario: Scenario | None = None, duration_s: floa
     mj = make_mujoco_model(scenario)
     if np.linalg.norm(mj.model.body_ipos[mj.fuselage_id]) > 1e-12:
         # MuJoCo applies the wrench at the body's CoM, Drake's generalized force at Ho.
-        raise ValueError("compare_closed_loop_hover: the MuJoCo fuselage body's CoM must be the "
-                         "fuselage origin Ho (a point-mass fuselage payload moves it)")
+        raise ValueError(
+            "compare_closed_loop_hover: the MuJoCo fuselage body's CoM must be the "
+            "fuselage origin Ho (a point-mass fuselage payload moves it)"
+        )
     law = HoverLaw.from_plant(mj.am, scenario)
     q0, v0 = _hover_initial_state(mj.am)
     p = slice(mj.am.floating_joint.position_start() + 3, mj.am.floating_joint.position_start() + 6)
 
     _, reference = _DrakeHover(scenario, law, _DRAKE_REFERENCE).run(q0, v0, duration_s, record=True)
     _, mujoco_reference = _mujoco_hover(mj, law, q0, v0, duration_s, record=True, **_MUJOCO_REFERENCE)
+
     def farthest(run):
         return float(np.max(np.linalg.norm(run[:, p] - law.p_d_W, axis=1)))
 
-    result = dict(duration_s=float(duration_s), repeats=float(repeats), tolerance=float(tolerance),
-                  helicopter_period_s=law.helicopter_period_s, arm_period_s=law.arm_period_s,
-                  initial_distance_m=float(np.linalg.norm(HOVER_P0_W)),
-                  drake_reference_max_distance_m=farthest(reference),
-                  mujoco_reference_max_distance_m=farthest(mujoco_reference))
+    result = dict(
+        duration_s=float(duration_s),
+        repeats=float(repeats),
+        tolerance=float(tolerance),
+        helicopter_period_s=law.helicopter_period_s,
+        arm_period_s=law.arm_period_s,
+        initial_distance_m=float(np.linalg.norm(HOVER_P0_W)),
+        drake_reference_max_distance_m=farthest(reference),
+        mujoco_reference_max_distance_m=farthest(mujoco_reference),
+    )
     result.update({f"references_{k}": v for k, v in _difference(mj.am, reference, mujoco_reference).items()})
 
     recorded, accurate = {}, {"drake": [], "mujoco": []}
@@ -626,24 +701,35 @@ def compare_closed_loop_hover(scenario: Scenario | None = None, duration_s: floa
         measure("drake", name, lambda record=False: loop.run(q0, v0, duration_s, record=record))
     for name in mujoco_names:
         config = MUJOCO_HOVER_CONFIGS[name]
-        measure("mujoco", name, lambda record=False: _mujoco_hover(mj, law, q0, v0, duration_s,
-                                                                  record=record, **config))
+        measure(
+            "mujoco", name, lambda record=False: _mujoco_hover(mj, law, q0, v0, duration_s, record=record, **config)
+        )
     if not accurate["drake"] or not accurate["mujoco"]:
-        raise RuntimeError(f"no configuration of each engine stays within {tolerance} of the "
-                           f"reference: {result}")
+        raise RuntimeError(f"no configuration of each engine stays within {tolerance} of the reference: {result}")
     (drake_wall, drake_name), (mujoco_wall, mujoco_name) = min(accurate["drake"]), min(accurate["mujoco"])
-    result.update(drake_config=drake_name, mujoco_config=mujoco_name, drake_wall_s=float(drake_wall),
-                  mujoco_wall_s=float(mujoco_wall), drake_over_mujoco=float(drake_wall / mujoco_wall))
+    result.update(
+        drake_config=drake_name,
+        mujoco_config=mujoco_name,
+        drake_wall_s=float(drake_wall),
+        mujoco_wall_s=float(mujoco_wall),
+        drake_over_mujoco=float(drake_wall / mujoco_wall),
+    )
     drake_run, mujoco_run = recorded[f"drake_{drake_name}"], recorded[f"mujoco_{mujoco_name}"]
     result.update({f"max_{k}": v for k, v in _difference(mj.am, drake_run, mujoco_run).items()})
     result.update({f"final_{k}": v for k, v in _difference(mj.am, drake_run[-1], mujoco_run[-1]).items()})
     return result
 
 
+# The open loop's and the closed-loop hover's durations, s: (full, quick). Half a second
+# of the open loop already moves the arm 0.55 rad and the fuselage 6.7 cm.
+OPEN_LOOP_S = (5.0, 0.5)
+CLOSED_LOOP_S = (10.0, 0.5)
+
+
 def mujoco_crossval(quick: bool = False, repeat: int = 3) -> dict:
-    """Mass matrices (both airframes), the open loop (5 s; quick 1 s) and the closed-loop
-    hover (10 s; quick 2 s; wall times the fastest of ``repeat``) of the default scenario,
-    for ``bench.json``."""
+    """Mass matrices (both airframes), the open loop (``OPEN_LOOP_S``: 5 s; quick 0.5 s) and
+    the closed-loop hover (``CLOSED_LOOP_S``: 10 s; quick 0.5 s; wall times the fastest of
+    ``repeat``) of the default scenario, for ``bench.json``."""
     mujoco = _mujoco()
     mass_matrix = {}
     for airframe in ("main_tail", "flettner"):
@@ -653,5 +739,6 @@ def mujoco_crossval(quick: bool = False, repeat: int = 3) -> dict:
     return dict(
         mujoco_version=mujoco.__version__,
         mass_matrix=mass_matrix,
-        open_loop=compare_open_loop(duration_s=1.0 if quick else 5.0),
-        closed_loop=compare_closed_loop_hover(duration_s=2.0 if quick else 10.0, repeats=repeat))
+        open_loop=compare_open_loop(duration_s=OPEN_LOOP_S[quick]),
+        closed_loop=compare_closed_loop_hover(duration_s=CLOSED_LOOP_S[quick], repeats=repeat),
+    )

@@ -67,8 +67,7 @@ def _mujoco_accepts(M_BBo_B: SpatialInertia) -> bool:
 
 
 def _mjcf_name(plant, body) -> str:
-    unique = sum(1 for i in range(plant.num_bodies())
-                 if plant.get_body(BodyIndex(i)).name() == body.name()) == 1
+    unique = sum(1 for i in range(plant.num_bodies()) if plant.get_body(BodyIndex(i)).name() == body.name()) == 1
     return body.name() if unique else f"{plant.GetModelInstanceName(body.model_instance())}/{body.name()}"
 
 
@@ -122,7 +121,8 @@ class _TreeWriter:
             for child in self.children.get(g, []):
                 joint = self.inboard[child]
                 if joint.type_name() == _WELD and not _mujoco_accepts(
-                        self.plant.get_body(child).default_spatial_inertia()):
+                    self.plant.get_body(child).default_spatial_inertia()
+                ):
                     stack.append((child, X_BG @ self._X_PC(joint)))
         return group
 
@@ -132,23 +132,28 @@ class _TreeWriter:
         pad = "  " * depth
         name = _mjcf_name(plant, body)
         X_PB = X_PB_offset @ self._X_PC(joint)
-        self.lines.append(f'{pad}<body name={quoteattr(name)} pos="{_vec(X_PB.translation())}" '
-                          f'quat="{_quat(X_PB.rotation())}">')
+        self.lines.append(
+            f'{pad}<body name={quoteattr(name)} pos="{_vec(X_PB.translation())}" quat="{_quat(X_PB.rotation())}">'
+        )
         group = self._merged(index)
         M_BBo_B = SpatialInertia.Zero()
         for member, X_BG in group:
             self.mujoco_body[member] = name
             # M_GGo_G → M_GBo_B: re-express in B's axes, then shift from Go to Bo.
-            M_BBo_B += (plant.get_body(member).default_spatial_inertia().ReExpress(X_BG.rotation())
-                        .Shift(-X_BG.translation()))
+            M_BBo_B += (
+                plant.get_body(member).default_spatial_inertia().ReExpress(X_BG.rotation()).Shift(-X_BG.translation())
+            )
         if not _mujoco_accepts(M_BBo_B):
-            raise ValueError(f"{body.name()}: MuJoCo rejects its inertia (a moving body needs a "
-                             "positive mass and a positive-definite central inertia)")
+            raise ValueError(
+                f"{body.name()}: MuJoCo rejects its inertia (a moving body needs a "
+                "positive mass and a positive-definite central inertia)"
+            )
         p_BoBcm_B = M_BBo_B.get_com()
         I = M_BBo_B.Shift(p_BoBcm_B).CalcRotationalInertia().CopyToFullMatrix3()
         self.lines.append(
             f'{pad}  <inertial pos="{_vec(p_BoBcm_B)}" mass="{_num(M_BBo_B.get_mass())}" '
-            f'fullinertia="{_vec([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])}"/>')
+            f'fullinertia="{_vec([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])}"/>'
+        )
         self._joint(joint, pad + "  ")
         members = {member for member, _ in group}
         for member, X_BG in group:
@@ -165,11 +170,10 @@ class _TreeWriter:
             if joint.parent_body().index() != self.plant.world_body().index():
                 raise ValueError(f"{joint.name()}: MuJoCo free joints must hang from the world")
             if not (_is_identity(X_PF) and _is_identity(X_CM)):
-                raise ValueError(f"{joint.name()}: a floating joint's frames must be the world "
-                                 "and body frames")
+                raise ValueError(f"{joint.name()}: a floating joint's frames must be the world and body frames")
             if np.any(joint.default_damping_vector() != 0.0):
                 raise ValueError(f"{joint.name()}: floating-joint damping has no MuJoCo equivalent here")
-            self.lines.append(f'{pad}<freejoint name={quoteattr(joint.name())}/>')
+            self.lines.append(f"{pad}<freejoint name={quoteattr(joint.name())}/>")
         elif kind in (_REVOLUTE, _PRISMATIC):
             axis_F = joint.revolute_axis() if kind == _REVOLUTE else joint.translation_axis()
             actuator = self.actuators.get(joint.index())
@@ -178,16 +182,16 @@ class _TreeWriter:
             armature = actuator.default_reflected_inertia() if actuator is not None else 0.0
             # MuJoCo's joint axis and position live in the child body frame C (M = F at q = 0).
             self.lines.append(
-                f'{pad}<joint name={quoteattr(joint.name())} '
+                f"{pad}<joint name={quoteattr(joint.name())} "
                 f'type="{"hinge" if kind == _REVOLUTE else "slide"}" pos="{_vec(X_CM.translation())}" '
                 f'axis="{_vec(X_CM.rotation() @ axis_F)}" damping="{_num(joint.default_damping())}" '
-                f'armature="{_num(armature)}" limited="false"/>')
+                f'armature="{_num(armature)}" limited="false"/>'
+            )
         elif kind != _WELD:
             raise ValueError(f"{joint.name()}: Drake joint type {kind!r} is not translated")
 
 
-def mjcf_from_plant(scenario: Scenario | None = None, *, timestep_s: float = 1e-4,
-                    integrator: str = "RK4") -> str:
+def mjcf_from_plant(scenario: Scenario | None = None, *, timestep_s: float = 1e-4, integrator: str = "RK4") -> str:
     """MJCF text of ``scenario``'s aerial manipulator (scene excluded).
 
     ``timestep_s`` and ``integrator`` ("RK4", "Euler", ...) go into ``<option>``;
@@ -208,26 +212,33 @@ def _mjcf(am: AerialManipulator, timestep_s: float, integrator: str):
         actuator = plant.get_joint_actuator(JointActuatorIndex(i))
         limit = actuator.effort_limit()
         # Drake's continuous plant clamps u to the effort limit; so does ctrlrange here.
-        clamp = (f' ctrllimited="true" ctrlrange="{_num(-limit)} {_num(limit)}"'
-                 if np.isfinite(limit) else ' ctrllimited="false"')
-        actuators.append(f'    <motor name={quoteattr(actuator.name())} '
-                         f'joint={quoteattr(actuator.joint().name())} gear="1"{clamp}/>')
-    text = "\n".join([
-        f'<mujoco model={quoteattr("aerial_manip_" + plant.GetModelInstanceName(am.airframe))}>',
-        '  <!-- Generated by aerial_manip.studies.crossval.mujoco_model from the Drake plant; do not edit. -->',
-        '  <compiler angle="radian" inertiafromgeom="false" autolimits="false"/>',
-        f'  <option timestep="{_num(timestep_s)}" integrator="{integrator}" '
-        f'gravity="{_vec(plant.gravity_field().gravity_vector())}">',
-        '    <flag contact="disable"/>',
-        '  </option>',
-        '  <worldbody>',
-        bodies,
-        '  </worldbody>',
-        '  <actuator>',
-        *actuators,
-        '  </actuator>',
-        '</mujoco>',
-        ''])
+        clamp = (
+            f' ctrllimited="true" ctrlrange="{_num(-limit)} {_num(limit)}"'
+            if np.isfinite(limit)
+            else ' ctrllimited="false"'
+        )
+        actuators.append(
+            f'    <motor name={quoteattr(actuator.name())} joint={quoteattr(actuator.joint().name())} gear="1"{clamp}/>'
+        )
+    text = "\n".join(
+        [
+            f"<mujoco model={quoteattr('aerial_manip_' + plant.GetModelInstanceName(am.airframe))}>",
+            "  <!-- Generated by aerial_manip.studies.crossval.mujoco_model from the Drake plant; do not edit. -->",
+            '  <compiler angle="radian" inertiafromgeom="false" autolimits="false"/>',
+            f'  <option timestep="{_num(timestep_s)}" integrator="{integrator}" '
+            f'gravity="{_vec(plant.gravity_field().gravity_vector())}">',
+            '    <flag contact="disable"/>',
+            "  </option>",
+            "  <worldbody>",
+            bodies,
+            "  </worldbody>",
+            "  <actuator>",
+            *actuators,
+            "  </actuator>",
+            "</mujoco>",
+            "",
+        ]
+    )
     return text, tree.mujoco_body
 
 
@@ -256,8 +267,15 @@ class StateMap:
             mj = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint.name())
             if mj < 0:
                 raise ValueError(f"{joint.name()}: not in the MuJoCo model")
-            joints.append((kind, joint.position_start(), joint.velocity_start(),
-                           int(model.jnt_qposadr[mj]), int(model.jnt_dofadr[mj])))
+            joints.append(
+                (
+                    kind,
+                    joint.position_start(),
+                    joint.velocity_start(),
+                    int(model.jnt_qposadr[mj]),
+                    int(model.jnt_dofadr[mj]),
+                )
+            )
         return StateMap(tuple(joints), plant.num_positions(), plant.num_velocities(), model.nq)
 
     def to_mujoco(self, q, v):
@@ -265,11 +283,11 @@ class StateMap:
         qpos, qvel = np.zeros(self.nq_mujoco), np.zeros(self.nv)
         for kind, iq, iv, jq, jv in self.joints:
             if kind == _FLOATING:
-                R_WB = RollPitchYaw(q[iq:iq + 3]).ToRotationMatrix()
-                qpos[jq:jq + 3] = q[iq + 3:iq + 6]
-                qpos[jq + 3:jq + 7] = R_WB.ToQuaternion().wxyz()
-                qvel[jv:jv + 3] = v[iv + 3:iv + 6]
-                qvel[jv + 3:jv + 6] = R_WB.inverse() @ v[iv:iv + 3]
+                R_WB = RollPitchYaw(q[iq : iq + 3]).ToRotationMatrix()
+                qpos[jq : jq + 3] = q[iq + 3 : iq + 6]
+                qpos[jq + 3 : jq + 7] = R_WB.ToQuaternion().wxyz()
+                qvel[jv : jv + 3] = v[iv + 3 : iv + 6]
+                qvel[jv + 3 : jv + 6] = R_WB.inverse() @ v[iv : iv + 3]
             else:
                 qpos[jq], qvel[jv] = q[iq], v[iv]
         return qpos, qvel
@@ -279,11 +297,11 @@ class StateMap:
         q, v = np.zeros(self.nq_drake), np.zeros(self.nv)
         for kind, iq, iv, jq, jv in self.joints:
             if kind == _FLOATING:
-                R_WB = _quat_matrix(qpos[jq + 3:jq + 7])
-                q[iq:iq + 3] = RollPitchYaw(RotationMatrix(R_WB)).vector()
-                q[iq + 3:iq + 6] = qpos[jq:jq + 3]
-                v[iv:iv + 3] = R_WB @ qvel[jv + 3:jv + 6]
-                v[iv + 3:iv + 6] = qvel[jv:jv + 3]
+                R_WB = _quat_matrix(qpos[jq + 3 : jq + 7])
+                q[iq : iq + 3] = RollPitchYaw(RotationMatrix(R_WB)).vector()
+                q[iq + 3 : iq + 6] = qpos[jq : jq + 3]
+                v[iv : iv + 3] = R_WB @ qvel[jv + 3 : jv + 6]
+                v[iv + 3 : iv + 6] = qvel[jv : jv + 3]
             else:
                 q[iq], v[iv] = qpos[jq], qvel[jv]
         return q, v
@@ -298,9 +316,9 @@ class StateMap:
         T = np.zeros((self.nv, self.nv))
         for kind, iq, iv, jq, jv in self.joints:
             if kind == _FLOATING:
-                R_WB = RollPitchYaw(q[iq:iq + 3]).ToRotationMatrix().matrix()
-                T[jv:jv + 3, iv + 3:iv + 6] = np.eye(3)
-                T[jv + 3:jv + 6, iv:iv + 3] = R_WB.T
+                R_WB = RollPitchYaw(q[iq : iq + 3]).ToRotationMatrix().matrix()
+                T[jv : jv + 3, iv + 3 : iv + 6] = np.eye(3)
+                T[jv + 3 : jv + 6, iv : iv + 3] = R_WB.T
             else:
                 T[jv, iv] = 1.0
         return T
@@ -309,9 +327,13 @@ class StateMap:
 def _quat_matrix(wxyz) -> np.ndarray:
     """R_WB (3x3) of a (not necessarily unit) quaternion [w, x, y, z]."""
     w, x, y, z = np.asarray(wxyz, float) / np.linalg.norm(wxyz)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 @dataclass
@@ -327,8 +349,9 @@ class MujocoAerialManipulator:
     actuator_ids: tuple
 
 
-def make_mujoco_model(scenario: Scenario | None = None, *, timestep_s: float = 1e-4,
-                      integrator: str = "RK4") -> MujocoAerialManipulator:
+def make_mujoco_model(
+    scenario: Scenario | None = None, *, timestep_s: float = 1e-4, integrator: str = "RK4"
+) -> MujocoAerialManipulator:
     """Builds the Drake nominal plant, writes its MJCF and compiles it with MuJoCo."""
     import mujoco
 
@@ -339,9 +362,15 @@ def make_mujoco_model(scenario: Scenario | None = None, *, timestep_s: float = 1
     model = mujoco.MjModel.from_xml_string(text)
     plant = am.plant
     actuators = tuple(
-        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR,
-                          plant.get_joint_actuator(JointActuatorIndex(i)).name())
-        for i in range(plant.num_actuators()))
+        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, plant.get_joint_actuator(JointActuatorIndex(i)).name())
+        for i in range(plant.num_actuators())
+    )
     fuselage = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, mujoco_body[am.fuselage.index()])
-    return MujocoAerialManipulator(am=am, model=model, mjcf=text, state_map=StateMap.make(plant, model),
-                                   fuselage_id=fuselage, actuator_ids=actuators)
+    return MujocoAerialManipulator(
+        am=am,
+        model=model,
+        mjcf=text,
+        state_map=StateMap.make(plant, model),
+        fuselage_id=fuselage,
+        actuator_ids=actuators,
+    )

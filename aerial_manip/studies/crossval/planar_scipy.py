@@ -99,15 +99,20 @@ SCIPY_METHODS = ("RK45", "DOP853")
 # error SciPy RK45 reaches at that tolerance, loosest first.
 MATCH_FACTORS = (100.0, 30.0, 10.0, 3.0, 1.0, 0.3, 0.1, 0.03, 0.01)
 OUTPUT_PERIOD = 0.5  # s, between the comparison's output times
+# The comparison's horizon, s: full / ``quick`` (the bench's smoke run, CI). The first
+# second holds the transient's largest swing (theta to 0.38 rad, H to -10 J).
+HORIZON_S = 20.0
+QUICK_HORIZON_S = 1.0
 
 
 # --------------------------------------------------------------------------
 # The plain model (numpy/math only).
 # --------------------------------------------------------------------------
 
-def paper_accelerations(params: PlanarParams, theta: float, q: float,
-                        omega: float, F: float, T: float,
-                        u: float) -> np.ndarray:
+
+def paper_accelerations(
+    params: PlanarParams, theta: float, q: float, omega: float, F: float, T: float, u: float
+) -> np.ndarray:
     """``(v_x_dot, v_y_dot, omega_dot)`` (m/s^2, m/s^2, rad/s^2) from the
     paper's eqs. (1)-(3), eq. (3) corrected, solved as a 3x3 linear system.
 
@@ -124,22 +129,18 @@ def paper_accelerations(params: PlanarParams, theta: float, q: float,
     p = params
     c = p.l * p.m_l  # kg m
     M = p.m_h + p.m_l  # kg
-    J = p.I_h_zz + p.I_l_zz + p.m_l * p.l ** 2  # kg m^2
+    J = p.I_h_zz + p.I_l_zz + p.m_l * p.l**2  # kg m^2
     phi = theta + q
     s, co = math.sin(phi), math.cos(phi)
     r2 = (omega + u) ** 2
-    A = np.array([[M, 0.0, c * co],
-                  [0.0, M, c * s],
-                  [c * co, c * s, J]])
-    b = np.array([c * s * r2 - F * math.sin(theta),
-                  -c * co * r2 + F * math.cos(theta) - M * p.g,
-                  T - c * p.g * s])
+    A = np.array([[M, 0.0, c * co], [0.0, M, c * s], [c * co, c * s, J]])
+    b = np.array([c * s * r2 - F * math.sin(theta), -c * co * r2 + F * math.cos(theta) - M * p.g, T - c * p.g * s])
     return np.linalg.solve(A, b)
 
 
-def exact_accelerations(params: PlanarParams, theta: float, q: float,
-                        omega: float, F: float, T: float, u: float,
-                        gradient: Sequence[float]) -> np.ndarray:
+def exact_accelerations(
+    params: PlanarParams, theta: float, q: float, omega: float, F: float, T: float, u: float, gradient: Sequence[float]
+) -> np.ndarray:
     """``(v_x_dot, v_y_dot, omega_dot, u_dot)`` (m/s^2, m/s^2, rad/s^2,
     rad/s^2) of the exact equations, for an arm whose rate law u(theta, q,
     omega) has the partial derivatives ``gradient`` = (du/dtheta, du/dq,
@@ -156,26 +157,27 @@ def exact_accelerations(params: PlanarParams, theta: float, q: float,
     p = params
     c = p.l * p.m_l  # kg m
     M = p.m_h + p.m_l  # kg
-    J = p.I_h_zz + p.I_l_zz + p.m_l * p.l ** 2  # kg m^2
-    K = p.I_l_zz + p.m_l * p.l ** 2  # kg m^2, the link about the hinge
+    J = p.I_h_zz + p.I_l_zz + p.m_l * p.l**2  # kg m^2
+    K = p.I_l_zz + p.m_l * p.l**2  # kg m^2, the link about the hinge
     du_dtheta, du_dq, du_domega = gradient
     phi = theta + q
     s, co = math.sin(phi), math.cos(phi)
     r2 = (omega + u) ** 2
-    A = np.array([[M, 0.0, c * co, c * co],
-                  [0.0, M, c * s, c * s],
-                  [c * co, c * s, J, K],
-                  [0.0, 0.0, -du_domega, 1.0]])
-    b = np.array([c * s * r2 - F * math.sin(theta),
-                  -c * co * r2 + F * math.cos(theta) - M * p.g,
-                  T - c * p.g * s,
-                  du_dtheta * omega + du_dq * u])
+    A = np.array([[M, 0.0, c * co, c * co], [0.0, M, c * s, c * s], [c * co, c * s, J, K], [0.0, 0.0, -du_domega, 1.0]])
+    b = np.array(
+        [
+            c * s * r2 - F * math.sin(theta),
+            -c * co * r2 + F * math.cos(theta) - M * p.g,
+            T - c * p.g * s,
+            du_dtheta * omega + du_dq * u,
+        ]
+    )
     return np.linalg.solve(A, b)
 
 
-def helicopter_control(x: Sequence[float], params: PlanarParams,
-                       controller_params: PlanarControllerParams
-                       ) -> tuple[float, float, float]:
+def helicopter_control(
+    x: Sequence[float], params: PlanarParams, controller_params: PlanarControllerParams
+) -> tuple[float, float, float]:
     """The independent helicopter controller: ``(F, T, theta_d)`` (N, N m,
     rad) from the state ``x`` (CROSSVAL_STATE_NAMES order; H unused).
 
@@ -195,8 +197,7 @@ def helicopter_control(x: Sequence[float], params: PlanarParams,
     return F, T, theta_d
 
 
-def arm_control(x: Sequence[float],
-                controller_params: PlanarControllerParams) -> float:
+def arm_control(x: Sequence[float], controller_params: PlanarControllerParams) -> float:
     """The ideal arm's rate command ``u = q_dot`` (rad/s): "point_down"
     tracks ``q_d = -theta`` (with the feed-forward ``-omega`` if enabled),
     "hold" commands 0."""
@@ -208,8 +209,7 @@ def arm_control(x: Sequence[float],
     return u - omega if k.arm_rate_feedforward else u
 
 
-def arm_rate_gradient(controller_params: PlanarControllerParams
-                      ) -> tuple[float, float, float]:
+def arm_rate_gradient(controller_params: PlanarControllerParams) -> tuple[float, float, float]:
     """``(du/dtheta, du/dq, du/domega)`` of arm_control's law (1/s, 1/s,
     unitless): constant, the law being linear in the state."""
     k = controller_params
@@ -218,8 +218,7 @@ def arm_rate_gradient(controller_params: PlanarControllerParams
     return -k.k_arm, -k.k_arm, (-1.0 if k.arm_rate_feedforward else 0.0)
 
 
-def planar_rhs(t: float, x, params: PlanarParams,
-               controller_params: PlanarControllerParams) -> np.ndarray:
+def planar_rhs(t: float, x, params: PlanarParams, controller_params: PlanarControllerParams) -> np.ndarray:
     """Closed-loop ``dx/dt`` for ``solve_ivp``. ``x`` has the 8 entries of
     CROSSVAL_STATE_NAMES (m, rad, m/s, rad/s, J), or only the first 7 (then
     H is left out). ``t`` (s) is unused: the loop is autonomous. The plant's
@@ -230,39 +229,35 @@ def planar_rhs(t: float, x, params: PlanarParams,
     _, _, theta, q, v_x, v_y, omega = x[:7]
     if params.dynamics == "exact":
         v_x_dot, v_y_dot, omega_dot, u_dot = exact_accelerations(
-            params, theta, q, omega, F, T, u,
-            arm_rate_gradient(controller_params))
+            params, theta, q, omega, F, T, u, arm_rate_gradient(controller_params)
+        )
     else:
-        v_x_dot, v_y_dot, omega_dot = paper_accelerations(
-            params, theta, q, omega, F, T, u)
+        v_x_dot, v_y_dot, omega_dot = paper_accelerations(params, theta, q, omega, F, T, u)
         u_dot = 0.0
     if len(x) == 7:
         return np.array([v_x, v_y, omega, u, v_x_dot, v_y_dot, omega_dot])
     c, phi = params.l * params.m_l, theta + q
-    f_int = (-c * math.cos(phi) * (omega_dot + u_dot)
-             + c * math.sin(phi) * (omega + u) ** 2)  # f1 + f2, N
-    return np.array([v_x, v_y, omega, u, v_x_dot, v_y_dot, omega_dot,
-                     f_int * v_x])
+    f_int = -c * math.cos(phi) * (omega_dot + u_dot) + c * math.sin(phi) * (omega + u) ** 2  # f1 + f2, N
+    return np.array([v_x, v_y, omega, u, v_x_dot, v_y_dot, omega_dot, f_int * v_x])
 
 
 # --------------------------------------------------------------------------
 # The scenario and the simulations.
 # --------------------------------------------------------------------------
 
-def crossval_scenario(k_v_factor: float = 1.1, v_max: float = 1.0,
-                      arm_mode: str = "point_down", dynamics: str = "paper"
-                      ) -> tuple[PlanarParams, PlanarControllerParams]:
+
+def crossval_scenario(
+    k_v_factor: float = 1.1, v_max: float = 1.0, arm_mode: str = "point_down", dynamics: str = "paper"
+) -> tuple[PlanarParams, PlanarControllerParams]:
     """The energy study's case: default plant with the equations
     ``dynamics``, ``k_v = k_v_factor`` times the eq. (10) bound for
     ``v_max`` (m/s)."""
     params = PlanarParams(dynamics=dynamics)
-    controller = PlanarControllerParams(
-        k_v=k_v_factor * kv_bound(params.g, v_max), arm_mode=arm_mode)
+    controller = PlanarControllerParams(k_v=k_v_factor * kv_bound(params.g, v_max), arm_mode=arm_mode)
     return params, controller
 
 
-def crossval_initial_state(v_max: float = 1.0,
-                           link_offset: float = 0.3) -> np.ndarray:
+def crossval_initial_state(v_max: float = 1.0, link_offset: float = 0.3) -> np.ndarray:
     """Hover with ``v_x(0) = v_max`` (m/s), as in the energy study, and
     ``q(0) = link_offset`` (rad) so that f2 and the arm's tracking transient
     take part too; H(0) = 0. CROSSVAL_STATE_NAMES order."""
@@ -272,23 +267,27 @@ def crossval_initial_state(v_max: float = 1.0,
     return x0
 
 
-def simulate_scipy(params, controller_params, x0, t_eval, *,
-                   method: str = "RK45", tol: float = 1e-10):
+def simulate_scipy(params, controller_params, x0, t_eval, *, method: str = "RK45", tol: float = 1e-10):
     """``solve_ivp`` of planar_rhs from ``x0`` (8) with ``rtol = atol =
     tol``; returns (states (len(t_eval), 8), number of RHS evaluations).
     The states at ``t_eval`` (s) come from the method's dense output."""
     t_eval = np.asarray(t_eval, dtype=float)
-    sol = solve_ivp(planar_rhs, (t_eval[0], t_eval[-1]),
-                    np.asarray(x0, dtype=float), method=method,
-                    t_eval=t_eval, rtol=tol, atol=tol,
-                    args=(params, controller_params))
+    sol = solve_ivp(
+        planar_rhs,
+        (t_eval[0], t_eval[-1]),
+        np.asarray(x0, dtype=float),
+        method=method,
+        t_eval=t_eval,
+        rtol=tol,
+        atol=tol,
+        args=(params, controller_params),
+    )
     if not sol.success:
         raise RuntimeError(f"solve_ivp ({method}, tol {tol}): {sol.message}")
     return sol.y.T, int(sol.nfev)
 
 
-def _drake_runner(system, x0, t_eval, *, scheme: str, accuracy: float
-                  ) -> Callable[[], tuple[np.ndarray, int]]:
+def _drake_runner(system, x0, t_eval, *, scheme: str, accuracy: float) -> Callable[[], tuple[np.ndarray, int]]:
     """A function that simulates ``system`` from ``x0`` and returns (states
     at ``t_eval``, derivative evaluations). Steps are bounded only by the
     output times (a step then ends exactly on one)."""
@@ -301,8 +300,9 @@ def _drake_runner(system, x0, t_eval, *, scheme: str, accuracy: float
     t_eval = np.asarray(t_eval, dtype=float)
     max_step = float(np.max(np.diff(t_eval)))
     x0 = np.asarray(x0, dtype=float)
-    config = SimulatorConfig(integration_scheme=scheme, accuracy=accuracy,
-                             max_step_size=max_step, use_error_control=True)
+    config = SimulatorConfig(
+        integration_scheme=scheme, accuracy=accuracy, max_step_size=max_step, use_error_control=True
+    )
 
     def run():
         simulator = Simulator(system)
@@ -317,27 +317,33 @@ def _drake_runner(system, x0, t_eval, *, scheme: str, accuracy: float
         for i in range(1, t_eval.size):
             simulator.AdvanceTo(t_eval[i])
             states[i] = continuous.CopyToVector()
-        return states, int(
-            simulator.get_integrator().get_num_derivative_evaluations())
+        return states, int(simulator.get_integrator().get_num_derivative_evaluations())
 
     return run
 
 
-def simulate_drake(params, controller_params, x0, t_eval, *,
-                   scheme: str = DRAKE_SCHEME, accuracy: float = 1e-10,
-                   compiled: bool = False):
+def simulate_drake(
+    params,
+    controller_params,
+    x0,
+    t_eval,
+    *,
+    scheme: str = DRAKE_SCHEME,
+    accuracy: float = 1e-10,
+    compiled: bool = False,
+):
     """``make_planar_diagram`` (or, if ``compiled``, planar.compile_planar_loop)
     simulated from ``x0`` (8: plant state, H) with ``scheme`` at target
     ``accuracy``; returns (states at ``t_eval`` (len(t_eval), 8), number
     of derivative evaluations)."""
     build = compile_planar_loop if compiled else make_planar_diagram
-    return _drake_runner(build(params, controller_params), x0, t_eval,
-                         scheme=scheme, accuracy=accuracy)()
+    return _drake_runner(build(params, controller_params), x0, t_eval, scheme=scheme, accuracy=accuracy)()
 
 
 # --------------------------------------------------------------------------
 # The comparison.
 # --------------------------------------------------------------------------
+
 
 def _timed(fn, repeat):
     times, result = timed(fn, repeat)
@@ -350,9 +356,14 @@ def _max_dev(a, b) -> float:
 
 def _drake_entry(name, system, x0, t_eval, accuracy, reference, repeat) -> dict:
     t_min, t_med, (states, nfev) = _timed(
-        _drake_runner(system, x0, t_eval, scheme=DRAKE_SCHEME, accuracy=accuracy), repeat)
-    return {f"{name}_s_min": t_min, f"{name}_s_median": t_med, f"{name}_nfev": nfev,
-            f"{name}_max_err": _max_dev(states, reference)}
+        _drake_runner(system, x0, t_eval, scheme=DRAKE_SCHEME, accuracy=accuracy), repeat
+    )
+    return {
+        f"{name}_s_min": t_min,
+        f"{name}_s_median": t_med,
+        f"{name}_nfev": nfev,
+        f"{name}_max_err": _max_dev(states, reference),
+    }
 
 
 def _timing_at(tol, params, controller, diagram, compiled, x0, t_eval, reference, repeat) -> dict:
@@ -362,9 +373,16 @@ def _timing_at(tol, params, controller, diagram, compiled, x0, t_eval, reference
     for method in SCIPY_METHODS:
         key = method.lower()
         t_min, t_med, (states, nfev) = _timed(
-            lambda: simulate_scipy(params, controller, x0, t_eval, method=method, tol=tol), repeat)
-        entry.update({f"{key}_s_min": t_min, f"{key}_s_median": t_med, f"{key}_nfev": nfev,
-                      f"{key}_max_err": _max_dev(states, reference)})
+            lambda: simulate_scipy(params, controller, x0, t_eval, method=method, tol=tol), repeat
+        )
+        entry.update(
+            {
+                f"{key}_s_min": t_min,
+                f"{key}_s_median": t_med,
+                f"{key}_nfev": nfev,
+                f"{key}_max_err": _max_dev(states, reference),
+            }
+        )
     scipy_key = SCIPY_METHODS[0].lower()
     scipy_s = entry[f"{scipy_key}_s_min"]
     entry["drake_over_scipy"] = entry["drake_s_min"] / scipy_s
@@ -373,16 +391,20 @@ def _timing_at(tol, params, controller, diagram, compiled, x0, t_eval, reference
     entry["symbolic_over_dop853"] = entry["symbolic_s_min"] / entry["dop853_s_min"]
     # Same accuracy: the loosest Drake accuracy whose error is within RK45's (one
     # untimed run per candidate, then timed).
-    entry.update(matched_accuracy=math.nan, matched_s_min=math.nan, matched_max_err=math.nan,
-                 matched_over_scipy=math.nan)
+    entry.update(
+        matched_accuracy=math.nan, matched_s_min=math.nan, matched_max_err=math.nan, matched_over_scipy=math.nan
+    )
     for factor in MATCH_FACTORS:
         accuracy = tol * factor
         states, _ = _drake_runner(diagram, x0, t_eval, scheme=DRAKE_SCHEME, accuracy=accuracy)()
         if _max_dev(states, reference) <= entry[f"{scipy_key}_max_err"]:
             matched = _drake_entry("matched", diagram, x0, t_eval, accuracy, reference, repeat)
-            entry.update(matched_accuracy=accuracy, matched_s_min=matched["matched_s_min"],
-                         matched_max_err=matched["matched_max_err"],
-                         matched_over_scipy=matched["matched_s_min"] / scipy_s)
+            entry.update(
+                matched_accuracy=accuracy,
+                matched_s_min=matched["matched_s_min"],
+                matched_max_err=matched["matched_max_err"],
+                matched_over_scipy=matched["matched_s_min"] / scipy_s,
+            )
             break
     return {k: float(v) for k, v in entry.items()}
 
@@ -419,13 +441,12 @@ def planar_crossval(quick: bool = False, repeat: int = 3) -> dict:
     * ``drake_build_s``, ``symbolic_build_s`` (s): building the diagram and
       the compiled system once, not in the timings.
 
-    ``quick`` shortens the horizon from 20 s to 4 s (CI).
+    ``quick`` shortens the horizon from 20 s to 1 s (CI).
     """
     if repeat < 1:
         raise ConfigError(f"planar_crossval.repeat: must be >= 1, got {repeat}")
-    horizon = 4.0 if quick else 20.0  # s
-    t_eval = np.linspace(0.0, horizon,
-                         int(round(horizon / OUTPUT_PERIOD)) + 1)
+    horizon = QUICK_HORIZON_S if quick else HORIZON_S
+    t_eval = np.linspace(0.0, horizon, int(round(horizon / OUTPUT_PERIOD)) + 1)
     params, controller = crossval_scenario()
     x0 = crossval_initial_state()
 
@@ -436,23 +457,21 @@ def planar_crossval(quick: bool = False, repeat: int = 3) -> dict:
     compiled = compile_planar_loop(params, controller)
     symbolic_build_s = time.perf_counter() - start
 
-    reference, _ = simulate_scipy(params, controller, x0, t_eval,
-                                  method=TIGHT_METHOD,
-                                  tol=REFERENCE_TOLERANCE)
-    drake_tight, _ = _drake_runner(diagram, x0, t_eval, scheme=DRAKE_SCHEME,
-                                   accuracy=TIGHT_TOLERANCE)()
-    scipy_tight, _ = simulate_scipy(params, controller, x0, t_eval,
-                                    method=TIGHT_METHOD, tol=TIGHT_TOLERANCE)
+    reference, _ = simulate_scipy(params, controller, x0, t_eval, method=TIGHT_METHOD, tol=REFERENCE_TOLERANCE)
+    drake_tight, _ = _drake_runner(diagram, x0, t_eval, scheme=DRAKE_SCHEME, accuracy=TIGHT_TOLERANCE)()
+    scipy_tight, _ = simulate_scipy(params, controller, x0, t_eval, method=TIGHT_METHOD, tol=TIGHT_TOLERANCE)
     deviation = np.max(np.abs(drake_tight - scipy_tight), axis=0)
     exact_params, exact_controller = crossval_scenario(dynamics="exact")
-    exact_drake, _ = simulate_drake(exact_params, exact_controller, x0, t_eval,
-                                    accuracy=TIGHT_TOLERANCE)
-    exact_scipy, _ = simulate_scipy(exact_params, exact_controller, x0, t_eval,
-                                    method=TIGHT_METHOD, tol=TIGHT_TOLERANCE)
+    exact_drake, _ = simulate_drake(exact_params, exact_controller, x0, t_eval, accuracy=TIGHT_TOLERANCE)
+    exact_scipy, _ = simulate_scipy(
+        exact_params, exact_controller, x0, t_eval, method=TIGHT_METHOD, tol=TIGHT_TOLERANCE
+    )
     deviation_exact = np.max(np.abs(exact_drake - exact_scipy), axis=0)
 
-    timing = {f"{tol:.0e}": _timing_at(tol, params, controller, diagram, compiled, x0, t_eval, reference, repeat)
-              for tol in TIMING_TOLERANCES}
+    timing = {
+        f"{tol:.0e}": _timing_at(tol, params, controller, diagram, compiled, x0, t_eval, reference, repeat)
+        for tol in TIMING_TOLERANCES
+    }
 
     return dict(
         horizon_s=float(horizon),
@@ -465,16 +484,13 @@ def planar_crossval(quick: bool = False, repeat: int = 3) -> dict:
         drake_scheme=DRAKE_SCHEME,
         scipy_tight_method=TIGHT_METHOD,
         scipy_methods=list(SCIPY_METHODS),
-        max_dev={name: float(d) for name, d in
-                 zip(CROSSVAL_STATE_NAMES, deviation)},
+        max_dev={name: float(d) for name, d in zip(CROSSVAL_STATE_NAMES, deviation)},
         max_dev_overall=float(np.max(deviation)),
-        max_dev_exact={name: float(d) for name, d in
-                       zip(CROSSVAL_STATE_NAMES, deviation_exact)},
+        max_dev_exact={name: float(d) for name, d in zip(CROSSVAL_STATE_NAMES, deviation_exact)},
         max_dev_overall_exact=float(np.max(deviation_exact)),
         drake_tight_max_err=_max_dev(drake_tight, reference),
         scipy_tight_max_err=_max_dev(scipy_tight, reference),
-        drake_over_scipy={key: value["drake_over_scipy"]
-                          for key, value in timing.items()},
+        drake_over_scipy={key: value["drake_over_scipy"] for key, value in timing.items()},
         drake_build_s=float(build_s),
         symbolic_build_s=float(symbolic_build_s),
         timing=timing,
@@ -485,5 +501,4 @@ if __name__ == "__main__":
     import json
     import sys
 
-    print(json.dumps(planar_crossval(quick="--quick" in sys.argv[1:]),
-                     indent=2))
+    print(json.dumps(planar_crossval(quick="--quick" in sys.argv[1:]), indent=2))

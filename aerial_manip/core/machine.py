@@ -1,11 +1,12 @@
-"""What the bench's figures were measured on: the CPU, this process's memory, the
-versions of the libraries."""
+"""What a measurement ran on: the CPU, its load, this process's memory, the versions of
+the libraries (the bench's figures and a campaign's wall time carry them)."""
 
 from __future__ import annotations
 
 import os
 import platform
 import resource
+import time
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
@@ -40,10 +41,20 @@ def package_version(name: str) -> str | None:
 
 def versions() -> dict:
     """The versions of Drake, NumPy, MuJoCo (None without it) and Python."""
-    return dict(drake=package_version("drake"), numpy=np.__version__, mujoco=package_version("mujoco"),
-                python=platform.python_version())
+    return dict(
+        drake=package_version("drake"),
+        numpy=np.__version__,
+        mujoco=package_version("mujoco"),
+        python=platform.python_version(),
+    )
 
 
 def machine() -> dict:
     """``cpu_count`` and ``cpu_model`` of this machine."""
     return dict(cpu_count=os.cpu_count(), cpu_model=cpu_model())
+
+
+def measured_on() -> dict:
+    """The date, this machine (``machine``), its 1, 5 and 15 min load averages now and the
+    library versions: what a wall time needs beside it to mean something."""
+    return dict(date=time.strftime("%Y-%m-%d"), **machine(), load_average=list(os.getloadavg()), versions=versions())
