@@ -159,6 +159,11 @@ def test_a_campaign_file_overlays_its_sections_on_the_defaults():
     assert config.mission.duration_s == 30.0
 
 
+def test_no_file_and_an_empty_file_are_the_defaults():
+    for config in (load_campaign(), load_campaign(data=""), load_campaign(data="# nothing\n")):
+        assert config == CampaignConfig().validate()
+
+
 def test_levels_as_variants_fly_the_same_cases_and_reach_the_true_plant():
     """Each variant with its own model-error level and CoG bound: the same sampled cases,
     the offset the same direction scaled by the bound, and written into the true plant."""

@@ -224,9 +224,9 @@ _TOP_KEYS = {"runs", "seed", "mission", "variants", "uncertainty", "fig7_ablatio
 def load_campaign(*, filename: str | Path | None = None, data: str | None = None) -> CampaignConfig:
     """A campaign file: ``runs``, ``seed``, ``mission`` (a mission overlay), ``variants``
     (name -> overlay), ``uncertainty`` (UncertaintyConfig), ``fig7_ablation``; every key
-    optional."""
+    optional (neither ``filename`` nor ``data``: the defaults)."""
     source = str(filename) if filename is not None else "<data>"
-    text = read_config_file(filename) if filename is not None else data
+    text = read_config_file(filename) if filename is not None else (data or "")
     raw = parse_yaml(text, source) or {}
     if not isinstance(raw, dict):
         raise ConfigError(f"{source}: expected a mapping of {sorted(_TOP_KEYS)}, got {type(raw).__name__}")
