@@ -90,8 +90,11 @@ def test_readme_replaces_only_its_named_block(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("name", "folder", "tables"),
     # The README keeps sec. IV's variant table (the reach and paper-check tables are notebook
-    # 06's) and the paper-check table of the default campaign.
-    [("sec_iv", "campaign_sec_iv", ("variants",)), ("paper_checks", "campaign_paper_checks", ("checks",))],
+    # 06's) and every table of the default mission's 100-seed campaign.
+    [
+        ("sec_iv", "campaign_sec_iv", ("variants",)),
+        ("default_100", "campaign_default_100", ("variants", "reach", "checks")),
+    ],
 )
 def test_the_readme_holds_the_committed_campaigns(name, folder, tables):
     begin, end = markers(name)

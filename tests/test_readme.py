@@ -20,8 +20,10 @@ _PYTHON_START = README.index("```python") + len("```python")
 PYTHON_EXAMPLE = README[_PYTHON_START : README.index("```", _PYTHON_START)]
 
 
-def test_the_readme_is_a_guide_of_at_most_250_lines():
-    assert len(README.splitlines()) <= 250
+def test_the_readme_is_a_guide_of_at_most_270_lines():
+    # A guide, not a lab notebook (it had 825 lines): the commands, and the findings in tables
+    # generated from committed data (tests/test_campaign_table.py).
+    assert len(README.splitlines()) <= 270
 
 
 def test_it_shows_every_command_of_the_command_line():
