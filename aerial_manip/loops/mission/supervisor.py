@@ -327,8 +327,10 @@ class MissionSupervisor(LeafSystem):
 
     def _calc_ee_target(self, context, output):
         s = self.state(context)
-        x = self._in["fuselage_state"].Eval(context)
+        # The fuselage state only where the target moves with the base (an Eval is a few µs,
+        # and this runs at every step).
         if s.phase == "grasp" and s.reach_offset_W is not None and s.grasp < 1.0:
+            x = self._in["fuselage_state"].Eval(context)
             output.SetFromVector(
                 self._relative_target_m(
                     x, self._in["p_HT"].Eval(context), self._in["v_HT"].Eval(context), s.reach_offset_W
@@ -337,6 +339,7 @@ class MissionSupervisor(LeafSystem):
         elif s.phase == "pull" and s.pull_offset_W is not None:
             pulling = s.pull_travel_m < self._c.pull_height_m and s.hold_fault is None
             rate = _UP_W * (self._c.pull_speed_m_s if pulling else 0.0)
+            x = self._in["fuselage_state"].Eval(context)
             output.SetFromVector(
                 self._relative_target_m(
                     x, self._in["p_HF"].Eval(context), self._in["v_HF"].Eval(context), self._pull_offset_W(s), rate
