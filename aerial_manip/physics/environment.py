@@ -91,8 +91,9 @@ def PoleJam_(T):
 
         def _spring(self, context):
             c = self._config
-            q, v = self._state_port.Eval(context)
-            x_s, loosened = self._state(context)
+            # As Python scalars (tolist): their arithmetic is several times NumPy scalars'.
+            q, v = self._state_port.Eval(context).tolist()
+            x_s, loosened = self._state(context).tolist()
             return q, v, x_s, loosened, -c.jam_stiffness_N_m * (q - x_s)
 
         def force(self, context):
@@ -123,7 +124,7 @@ def PoleJam_(T):
                 derivatives.get_mutable_vector().SetFromVector(self._rates(context))
 
         def _discrete_update(self, context, state):
-            x_s, loosened = self._state(context)
+            x_s, loosened = self._state(context).tolist()
             slip, loosen = self._rates(context)
             if slip == 0.0:
                 return  # stuck: the state (handed in at its current value) stays as it is
