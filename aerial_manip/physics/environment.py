@@ -106,10 +106,9 @@ def PoleJam_(T):
                 return np.sign(spring) * threshold if threshold > 0 else 0.0 * spring
             return spring - self._config.jam_damping_N_s_m * v
 
-        def _rates(self, context):
-            """[ẋ_s (m/s), loosening rate (1/s)]."""
+        def _rates(self, q, v, x_s, loosened, spring):
+            """[ẋ_s (m/s), loosening rate (1/s)] from ``_spring``'s values."""
             c = self._config
-            q, v, x_s, loosened, spring = self._spring(context)
             threshold = self.threshold(q, loosened)
             excess = abs(spring) - threshold
             if excess > 0:
@@ -121,11 +120,12 @@ def PoleJam_(T):
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             if self._time_step == 0.0:
-                derivatives.get_mutable_vector().SetFromVector(self._rates(context))
+                derivatives.get_mutable_vector().SetFromVector(self._rates(*self._spring(context)))
 
         def _discrete_update(self, context, state):
-            x_s, loosened = self._state(context).tolist()
-            slip, loosen = self._rates(context)
+            values = self._spring(context)  # the input and the state read once
+            _, _, x_s, loosened, _ = values
+            slip, loosen = self._rates(*values)
             if slip == 0.0:
                 return  # stuck: the state (handed in at its current value) stays as it is
             state.get_mutable_vector().SetFromVector(
