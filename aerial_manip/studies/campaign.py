@@ -342,22 +342,25 @@ def _time_to_extraction(summary: dict):
     return next((p["t_start"] for p in summary["phases"] if p["name"] == "retreat"), None)
 
 
-def not_run_row(case: CampaignCase) -> dict:
-    """The row of a run that a stopped campaign did not finish (outcome "not run")."""
+def _no_result(error=None, **extra) -> dict:
+    """A row's fields for a run that gave no summary (not run, or failed with ``error``;
+    ``extra`` after the error, e.g. its traceback)."""
     return dict(
-        run=case.index,
-        variant=case.variant,
-        **case.sampled,
-        not_run=True,
         completed=False,
         pole_extracted=False,
         abort_reason=None,
         divergence=None,
-        error=None,
+        error=error,
+        **extra,
         **{name: None for name in FIGURES + PAPER_CHECKS},
         sim_time_s=None,
         wall_time_s=None,
     )
+
+
+def not_run_row(case: CampaignCase) -> dict:
+    """The row of a run that a stopped campaign did not finish (outcome "not run")."""
+    return dict(run=case.index, variant=case.variant, **case.sampled, not_run=True, **_no_result())
 
 
 def apply_model_error(case: CampaignCase, md, context) -> None:
@@ -406,17 +409,7 @@ def run_case(case: CampaignCase, stop=None) -> dict:
             wall_time_s=summary["wall_time_s"] + (ablated["wall_time_s"] if ablated else 0.0),
         )
     except Exception as error:  # a campaign keeps every run: this one becomes a row with its reason
-        row.update(
-            completed=False,
-            pole_extracted=False,
-            abort_reason=None,
-            divergence=None,
-            error=f"{type(error).__name__}: {error}",
-            traceback=traceback.format_exc(limit=5),
-            **{name: None for name in FIGURES + PAPER_CHECKS},
-            sim_time_s=None,
-            wall_time_s=None,
-        )
+        row.update(_no_result(f"{type(error).__name__}: {error}", traceback=traceback.format_exc(limit=5)))
     return row
 
 
