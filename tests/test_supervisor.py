@@ -233,6 +233,26 @@ def test_a_tcp_that_slips_off_while_closing_reopens_and_tries_again():
     assert driver.phase() == "pull"
 
 
+def test_the_retreat_climbs_from_the_hover_point_when_a_gust_has_pushed_the_helicopter_off():
+    # A gust at release puts the helicopter 0.46 m off the pole's axis (campaign run 32):
+    # the retreat climbs straight up from the hover point over the pole (still on its
+    # slide), not from where the gust left the helicopter, and ends there.
+    driver = Driver()
+    _to_pull(driver)
+    c = driver.config
+    pushed = HOVER_POINT + [0.46, 0.0, 0.0]
+    driver.at(pushed)
+    driver.advance((DEPTH + c.extraction_margin_m) / c.pull_speed_m_s + c.release_time_s + 0.2)
+    assert driver.phase() == "retreat"
+    np.testing.assert_allclose(driver.state.retreat_goal, HOVER_POINT + [0.0, 0.0, c.retreat_height_m], atol=1e-9)
+    driver.at(pushed + [0.0, 0.0, c.retreat_height_m])
+    driver.advance(0.04)
+    assert driver.phase() == "retreat"
+    driver.at(driver.state.retreat_goal)
+    driver.advance(0.04)
+    assert driver.phase() == "done"
+
+
 def test_the_pull_rises_relative_to_the_fixing_and_ends_when_the_pole_is_free():
     driver = Driver()
     _to_pull(driver)

@@ -548,7 +548,9 @@ class MissionSupervisor(LeafSystem):
             s.settled_since = s.settled_since if s.settled_since is not None else m.time
             if m.time - s.settled_since >= c.release_time_s:
                 s.extracted = True
-                s.retreat_goal = m.position + np.array([0.0, 0.0, c.retreat_height_m])
+                # Climb from the hover goal over the pole, not from where a gust has pushed
+                # the helicopter: the pole may still be on its slide, so only straight up is reachable.
+                s.retreat_goal = self._hover_goal(s) + np.array([0.0, 0.0, c.retreat_height_m])
                 self._go(s, m.time, "retreat")
         else:
             s.settled_since = None
