@@ -127,8 +127,12 @@ def _to_pull(driver):
     assert driver.phase() == "pull"
 
 
-def _to_retreat(driver):
+def _to_retreat(driver, pulled_from=None):
+    """Through the pull to the retreat; ``pulled_from``: where the helicopter is during the
+    pull (default: where the approach left it)."""
     _to_pull(driver)
+    if pulled_from is not None:
+        driver.at(pulled_from)
     driver.advance(
         (DEPTH + driver.config.extraction_margin_m) / driver.config.pull_speed_m_s + driver.config.release_time_s + 0.2
     )
@@ -238,12 +242,9 @@ def test_the_retreat_climbs_from_the_hover_point_when_a_gust_has_pushed_the_heli
     # the retreat climbs straight up from the hover point over the pole (still on its
     # slide), not from where the gust left the helicopter, and ends there.
     driver = Driver()
-    _to_pull(driver)
     c = driver.config
     pushed = HOVER_POINT + [0.46, 0.0, 0.0]
-    driver.at(pushed)
-    driver.advance((DEPTH + c.extraction_margin_m) / c.pull_speed_m_s + c.release_time_s + 0.2)
-    assert driver.phase() == "retreat"
+    _to_retreat(driver, pulled_from=pushed)
     np.testing.assert_allclose(driver.state.retreat_goal, HOVER_POINT + [0.0, 0.0, c.retreat_height_m], atol=1e-9)
     driver.at(pushed + [0.0, 0.0, c.retreat_height_m])
     driver.advance(0.04)
